@@ -1,0 +1,49 @@
+"""Inverse kinematics and the leg points A_i (DESIGN.md section 2)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..params import DEFAULT_PARAMS, MEPaMParams
+from ..pose import Pose
+from . import _kernels as K
+from .errors import UnreachablePoseError
+
+
+def inverse_kinematics(pose: Pose, params: MEPaMParams | None = None) -> np.ndarray:
+    """Actuator angles ``[q1a, q1b, q2a, q2b, q3a, q3b]`` (rad) of ``pose``.
+
+    Working mode per leg from ``params.elbow_signs``: arm B's angle is arm A's plus
+    ``s_i * acos(c)`` (s_i = +1: arm A on the +x_i side of the elbow).
+    ``q_a = k_a theta_A``, ``q_b = k_b theta_B``; theta_A in (-pi, pi].
+
+    Raises:
+        UnreachablePoseError (a ValueError): arms cannot reach A_i, or a sliding
+            length leaves ``[0, link_length_m]``.
+    """
+    p = params or DEFAULT_PARAMS
+    q = np.empty(6)
+    lengths = np.empty(3)
+    status = K.inverse_kinematics(pose.position, pose.rotation, p.geometry_vector(), q, lengths)
+    if status != K.OK:
+        raise UnreachablePoseError(f"pose {pose!r} is unreachable: {K.STATUS_TEXT[status]} (l = {lengths})")
+    return q
+
+
+def sliding_lengths(pose: Pose, params: MEPaMParams | None = None) -> np.ndarray:
+    """``l_i = r_i - n_i . B_i`` (m), the sleeve positions along the links (eq. 15)."""
+    p = params or DEFAULT_PARAMS
+    b = pose.vertices(p)
+    origins, _, y_axes, _ = p.leg_frames()
+    return np.einsum("ij,ij->i", b - origins, y_axes)
+
+
+def leg_points(q, params: MEPaMParams | None = None) -> np.ndarray:
+    """The points A_i (rows, F0, m): ends of lever arms B, on the link axes, from ``q`` (6,)."""
+    p = params or DEFAULT_PARAMS
+    qa = np.asarray(q, dtype=np.float64).reshape(-1)
+    if qa.shape != (6,) or not np.all(np.isfinite(qa)):
+        raise ValueError(f"q must be 6 finite actuator angles in rad, got {q!r}")
+    out = np.empty((3, 3))
+    K.leg_points(qa, p.geometry_vector(), out)
+    return out

@@ -1,0 +1,100 @@
+"""Velocity and static models (DESIGN.md section 4).
+
+``J_S q_dot = J_P t`` (eq. 1) with the twist ``t = (v, omega)``: ``v`` the velocity of
+B_1 (origin of F4) and ``omega`` the platform's angular velocity, both in F0.
+``J = J_P^{-1} J_S`` so ``t = J q_dot``, and by virtual work the motor torques that
+balance a wrench ``w = (f, m)`` applied to the platform (force ``f`` at B_1, moment
+``m``, both in F0) are ``tau = J^T w``. For a force applied at another point P,
+shift the moment first: ``m_B1 = m_P + (P - B_1) x f`` (:func:`wrench_at_b1`).
+
+Rows 2i, 2i+1 of the matrices are leg i's two constraints
+``x_i . (B_i - A_i) = 0`` and ``z_i . (B_i - A_i) = 0``. J_S is block diagonal; its
+2x2 block has determinant ``d1 d2 sin(theta_B - theta_A) / (k_a k_b)`` (zero with the
+arms extended or folded: serial singularity); J_P loses rank at the parallel
+singularities (e.g. a vertical platform, Fig. 3a).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..params import DEFAULT_PARAMS, MEPaMParams
+from ..pose import Pose
+from . import _kernels as K
+from .errors import SingularityError
+from .forward import forward_kinematics
+
+MAX_CONDITION = 1e6
+"""cond(J_P) or cond(J_S) above this is treated as singular by :func:`jacobian`."""
+
+
+@dataclass(frozen=True, eq=False)
+class JacobianMatrices:
+    """J = J_P^{-1} J_S with its factors and their 2-norm condition numbers.
+
+    ``ok`` is False (and ``J`` is zeros) when either condition number exceeds
+    ``MAX_CONDITION``.
+    """
+
+    J: np.ndarray
+    J_S: np.ndarray
+    J_P: np.ndarray
+    cond_serial: float
+    cond_parallel: float
+    ok: bool
+
+
+def _q(q) -> np.ndarray:
+    qa = np.asarray(q, dtype=np.float64).reshape(-1)
+    if qa.shape != (6,) or not np.all(np.isfinite(qa)):
+        raise ValueError(f"q must be 6 finite actuator angles in rad, got {q!r}")
+    return qa
+
+
+def jacobian_matrices(q, pose: Pose | None = None, params: MEPaMParams | None = None) -> JacobianMatrices:
+    """J_S, J_P, J and condition numbers at ``q``; ``pose`` picks the assembly mode."""
+    p = params or DEFAULT_PARAMS
+    qa = _q(q)
+    pose = pose or forward_kinematics(qa, p)
+    js = np.empty((6, 6))
+    jp = np.empty((6, 6))
+    K.jacobians(qa, pose.vertices(p), p.geometry_vector(), js, jp)
+    cs, cp = float(np.linalg.cond(js)), float(np.linalg.cond(jp))
+    ok = bool(np.isfinite(cs) and np.isfinite(cp) and cs < MAX_CONDITION and cp < MAX_CONDITION)
+    j = np.linalg.solve(jp, js) if ok else np.zeros((6, 6))
+    return JacobianMatrices(j, js, jp, cs if np.isfinite(cs) else np.inf, cp if np.isfinite(cp) else np.inf, ok)
+
+
+def jacobian(q, pose: Pose | None = None, params: MEPaMParams | None = None) -> np.ndarray:
+    """``(v, omega) = J @ q_dot`` (6, 6); see the module docstring for frames and points.
+
+    Raises:
+        SingularityError (a ValueError) near a serial or parallel singularity.
+    """
+    jm = jacobian_matrices(q, pose, params)
+    if not jm.ok:
+        raise SingularityError(
+            f"singular configuration: cond(J_S) = {jm.cond_serial:.3g}, cond(J_P) = {jm.cond_parallel:.3g} "
+            f"(limit {MAX_CONDITION:g})"
+        )
+    return jm.J
+
+
+def wrench_at_b1(force_n, moment_nm, point_m, b1_m) -> np.ndarray:
+    """The wrench (f, m at B_1) equivalent to force ``force_n`` at ``point_m`` plus ``moment_nm``."""
+    f = np.asarray(force_n, dtype=float)
+    m = np.asarray(moment_nm, dtype=float) + np.cross(np.asarray(point_m, float) - np.asarray(b1_m, float), f)
+    return np.concatenate([f, m])
+
+
+def torques_from_wrench(q, pose: Pose, wrench, params: MEPaMParams | None = None) -> tuple[np.ndarray, bool]:
+    """``tau = J^T w`` for ``w = (f at B_1, m)`` in F0 (N, N m); returns ``(tau, ok)``.
+
+    ``ok`` is False (and tau zeros) at a singular J_P. Fast path for control loops.
+    """
+    p = params or DEFAULT_PARAMS
+    tau = np.empty(6)
+    status = K.wrench_to_torques(_q(q), pose.vertices(p), p.geometry_vector(), np.asarray(wrench, np.float64), tau)
+    return tau, status == K.OK
