@@ -1,0 +1,41 @@
+# mepam-haptic: `make run` runs the main job, `make test` runs the test suite.
+# Both create/refresh the virtualenv .venv first (`make venv`).
+
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+# pytest-xdist workers (0 = no xdist). Two workers on the 2-core machine, each
+# with single-threaded BLAS/OpenMP: with the default 2 BLAS threads per worker,
+# a numpy-heavy suite ran 3.5x slower under -n 2 than serially (oversubscription);
+# capped at 1 thread it ran 1.6x faster. Override: make test PYTEST_WORKERS=0
+PYTEST_WORKERS ?= 2
+PYTEST_ARGS    ?=
+
+ifeq ($(filter 0 1,$(PYTEST_WORKERS)),)
+THREAD_CAPS := OMP_NUM_THREADS=$${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1}
+endif
+
+.PHONY: venv run test clean
+
+venv: $(STAMP)
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+# Reinstalls only when pyproject.toml or the lock changed (or the stamp is gone).
+$(STAMP): pyproject.toml requirements.lock | $(PY)
+	$(PY) -m pip install -r requirements.lock
+	$(PY) -m pip install --no-deps --no-build-isolation -e .
+	touch $@
+
+run: venv
+	MUJOCO_GL=egl $(PY) -m agents.benchmark pose
+
+test: venv
+	MUJOCO_GL=egl $(THREAD_CAPS) $(PY) -m pytest -q -n $(PYTEST_WORKERS) $(PYTEST_ARGS)
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

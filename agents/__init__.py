@@ -1,0 +1,1 @@
+"""Agents and benchmarks for the MEPaM haptic environment."""
