@@ -1,0 +1,91 @@
+"""Virtual environments ``Z_env`` of the haptic loop (DESIGN.md section 6): public API.
+
+Each environment is a frozen dataclass (SI parameters, validated) with::
+
+    env.wrench(position_m (3,), velocity_m_s (3,), rotation (3, 3) | None,
+               angular_velocity_rad_s (3,) | None) -> np.ndarray (6,)  # [F (N), M (N m)]
+    env.penetration_m(position_m) -> float      # contact depth, 0 without a surface
+    env.potential_j(position_m, rotation=None)  # energy of the conservative part
+    env.wrench_batch(positions (N, 3), velocities (N, 3), ...) -> (N, 6)
+
+The avatar point is the platform centroid in F0; the force acts there and the
+moment is about it, in F0 (details in :mod:`.env_base` and :mod:`.contacts`).
+Environments compose: ``wall + spring`` or ``Composite((a, b, c))`` sum wrenches.
+
+Kinds (registry names): ``free`` :class:`FreeSpace`, ``wall`` :class:`PlaneWall`,
+``sphere`` :class:`Sphere`, ``box`` :class:`Box`, ``spring`` :class:`Spring`,
+``viscous`` :class:`ViscousField`. The class defaults sit around the workspace
+(home centroid ~ (0.056, -0.015, 0.18) m): a floor at z = 0.17 m, a ball 2 cm to
+the side, a block whose top is z = 0.17 m, a spring to the home pose.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from types import MappingProxyType
+
+from . import _validate as _v
+from .contacts import Box, PlaneWall, Sphere
+from .env_base import (DEFAULT_CONTROL_DT_S, HOME_CENTROID_M, HOME_ROTATION, PASSIVITY_MARGIN, Composite,
+                       FreeSpace, Spring, ViscousField, VirtualEnv, passivity_min_damping)
+
+VIRTUAL_ENVS = MappingProxyType({
+    "free": FreeSpace,
+    "wall": PlaneWall,
+    "sphere": Sphere,
+    "box": Box,
+    "spring": Spring,
+    "viscous": ViscousField,
+})
+"""Registry: name -> environment class (read-only)."""
+
+_DAMPING_OF = {
+    "stiffness_n_per_m": "damping_ns_per_m",
+    "rotational_stiffness_nm_per_rad": "rotational_damping_nms_per_rad",
+}
+
+
+def list_virtual_envs() -> list[str]:
+    """Registered environment names."""
+    return list(VIRTUAL_ENVS)
+
+
+def virtual_env_defaults(name: str, dt_s: float = DEFAULT_CONTROL_DT_S) -> dict:
+    """Constructor arguments :func:`make_virtual_env` uses for ``name`` without overrides."""
+    return {f.name: getattr(make_virtual_env(name, dt_s=dt_s), f.name) for f in fields(VIRTUAL_ENVS[name])}
+
+
+def make_virtual_env(name: str, *, dt_s: float = DEFAULT_CONTROL_DT_S, **kwargs) -> VirtualEnv:
+    """Build a registered environment; ``kwargs`` override the class defaults.
+
+    A damping that is not given is set by the passivity rule
+    ``b = PASSIVITY_MARGIN * K * dt_s / 2`` from the (given or default) stiffness,
+    translational and rotational alike (at 1 kHz this reproduces the class defaults).
+
+    Raises:
+        ValueError: unknown name, unknown parameter, or a parameter out of range.
+    """
+    if name not in VIRTUAL_ENVS:
+        raise ValueError(f"unknown virtual environment {name!r}; valid names: {', '.join(VIRTUAL_ENVS)}")
+    cls = VIRTUAL_ENVS[name]
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(kwargs) - set(known))
+    if unknown:
+        raise ValueError(f"{cls.__name__} has no parameter(s) {unknown}; valid: {sorted(known)}")
+    _v.positive("make_virtual_env", "dt_s", dt_s, "s")
+    for k_name, b_name in _DAMPING_OF.items():
+        if k_name in known and b_name in known and b_name not in kwargs:
+            try:
+                k = _v.nonneg(cls.__name__, k_name, kwargs.get(k_name, known[k_name].default))
+            except ValueError:
+                continue  # the class constructor reports the bad stiffness
+            kwargs[b_name] = PASSIVITY_MARGIN * passivity_min_damping(k, dt_s)
+    return cls(**kwargs)
+
+
+__all__ = [
+    "DEFAULT_CONTROL_DT_S", "PASSIVITY_MARGIN", "HOME_CENTROID_M", "HOME_ROTATION",
+    "passivity_min_damping", "VirtualEnv", "FreeSpace", "ViscousField", "Spring", "Composite",
+    "PlaneWall", "Sphere", "Box", "VIRTUAL_ENVS", "make_virtual_env", "list_virtual_envs",
+    "virtual_env_defaults",
+]
