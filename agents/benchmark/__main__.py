@@ -1,0 +1,43 @@
+"""Command line: ``python -m agents.benchmark MODE [options]``.
+
+To add a mode, write a module ``agents/benchmark/<mode>.py`` with
+``add_arguments(parser: argparse.ArgumentParser) -> None`` and
+``run(args: argparse.Namespace) -> int`` (exit code), and add one entry to
+:data:`MODES`. Only the selected mode's module is imported, so a mode with heavy
+dependencies (MuJoCo, torch) costs nothing to the others.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+MODES: dict[str, tuple[str, str]] = {
+    # name: (module, one-line help)
+    "pose": ("agents.benchmark.pose", "paper section IV reproduction (Figs 10-15) and pose-estimator speed"),
+}
+"""Registered modes: name -> (module path, help text)."""
+
+
+def build_parser(argv: list[str]) -> argparse.ArgumentParser:
+    """The parser; the options of the mode named in ``argv`` (if any) are added by its module."""
+    parser = argparse.ArgumentParser(prog="python -m agents.benchmark", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="mode", metavar="MODE", required=True)
+    selected = next((a for a in argv if a in MODES), None)
+    for name, (module, help_text) in MODES.items():
+        sp = sub.add_parser(name, help=help_text, description=help_text,
+                            formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        if name == selected:
+            importlib.import_module(module).add_arguments(sp)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(argv).parse_args(argv)
+    return int(importlib.import_module(MODES[args.mode][0]).run(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
