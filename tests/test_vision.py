@@ -19,7 +19,14 @@ from mepam_env.vision import (
 )
 from mepam_env.vision import _kernels as VK
 from mepam_env.vision.cylinder import normal_to_pixel_line, pixel_line_to_normal
-from mepam_env.vision.noise import clip_line_to_image
+
+
+def clip_line_to_image(line, width, height):
+    """Reference: the points where a line crosses the image border (independent of the kernel)."""
+    a, b, c = line
+    pts = [(u, -(a * u + c) / b) for u in (0.0, width) if b != 0 and 0 <= -(a * u + c) / b <= height]
+    pts += [(-(b * v + c) / a, v) for v in (0.0, height) if a != 0 and 0 <= -(b * v + c) / a <= width]
+    return np.unique(np.round(np.array(pts), 9), axis=0)
 
 P = MEPaMParams()
 CAM = PinholeCamera()

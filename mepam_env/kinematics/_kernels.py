@@ -278,15 +278,46 @@ def jacobians(q, b, g, js_out, jp_out):
 
 
 @njit(cache=True)
-def wrench_to_torques(q, b, g, wrench, tau_out):
-    """tau = J^T w = J_S^T J_P^{-T} w for w = (f at B_1, m) in F0. Returns OK or SINGULAR."""
+def full_jacobian(q, b, g, j_out):
+    """J = J_P^{-1} J_S (6, 6) with J_S from q and J_P from the vertices b (in the haptic
+    loop: the *estimated* pose). Returns OK, or SINGULAR (j_out zero) for a singular J_P."""
     js = np.empty((6, 6))
     jp = np.empty((6, 6))
     jacobians(q, b, g, js, jp)
     d3 = g[6]
     if abs(np.linalg.det(jp)) < 1e-9 * d3 * d3 * d3:
-        tau_out[:] = 0.0
+        j_out[:, :] = 0.0
         return SINGULAR
-    y = np.linalg.solve(jp.T.copy(), wrench)
-    tau_out[:] = js.T @ y
+    j_out[:, :] = np.linalg.solve(jp, js)
     return OK
+
+
+@njit(cache=True)
+def condition_numbers(q, b, g):
+    """(cond(J_S), cond(J_P)) in the 2-norm."""
+    js = np.empty((6, 6))
+    jp = np.empty((6, 6))
+    jacobians(q, b, g, js, jp)
+    s_s = np.linalg.svd(js, compute_uv=False)
+    s_p = np.linalg.svd(jp, compute_uv=False)
+    cs = s_s[0] / s_s[-1] if s_s[-1] > 0.0 else np.inf
+    cp = s_p[0] / s_p[-1] if s_p[-1] > 0.0 else np.inf
+    return cs, cp
+
+
+@njit(cache=True)
+def forward_near(q, g, near_b, use_near, b_out, rot_out):
+    """Forward kinematics from q in one call: the mode nearest ``near_b`` (or the working
+    mode, ``near_b`` = home vertices). Returns the number of valid modes (0: failure)."""
+    a = np.empty((3, 3))
+    leg_points(q, g, a)
+    bm = np.empty((4, 3, 3))
+    lm = np.empty((4, 3))
+    kz = np.empty(4)
+    n = forward_from_points(a, g, bm, lm, kz)
+    best = select_mode(bm, kz, n, near_b, use_near)
+    if best < 0:
+        return 0
+    b_out[:, :] = bm[best]
+    rotation_from_vertices(b_out, rot_out)
+    return n

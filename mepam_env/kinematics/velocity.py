@@ -95,6 +95,6 @@ def torques_from_wrench(q, pose: Pose, wrench, params: MEPaMParams | None = None
     ``ok`` is False (and tau zeros) at a singular J_P. Fast path for control loops.
     """
     p = params or DEFAULT_PARAMS
-    tau = np.empty(6)
-    status = K.wrench_to_torques(_q(q), pose.vertices(p), p.geometry_vector(), np.asarray(wrench, np.float64), tau)
-    return tau, status == K.OK
+    j = np.empty((6, 6))
+    status = K.full_jacobian(_q(q), pose.vertices(p), p.geometry_vector(), j)
+    return j.T @ np.asarray(wrench, dtype=np.float64), status == K.OK

@@ -177,3 +177,94 @@ def estimate_batch(lines, kmat, rot_cw, t_cw, g, near_b, b_out, rot_out, a_out, 
     for j in range(lines.shape[0]):
         st, _ = estimate(lines[j], kmat, rot_cw, t_cw, g, near_b, False, b_out[j], rot_out[j], a_out[j], pl_out[j])
         status_out[j] = st
+
+
+@njit(cache=True)
+def axes_plucker(p, rot, g, rot_cw, t_cw, out):
+    """Plücker coordinates (3, 7) ``(u, h_hat, h)`` of the three leg axes of pose (p, rot), camera frame.
+
+    Leg axis i passes through B_i (= A_i + l_i y_i) along y_i. Returns False when an
+    axis passes through the camera centre.
+    """
+    b = np.empty((3, 3))
+    KK.platform_vertices(p, rot, g, b)
+    u = np.empty(3)
+    m = np.empty(3)
+    pc = np.empty(3)
+    for i in range(3):
+        ni0, ni1 = KK._COS_A[i], KK._SIN_A[i]
+        for k in range(3):
+            pc[k] = rot_cw[0, k] * (b[i, 0] - t_cw[0]) + rot_cw[1, k] * (b[i, 1] - t_cw[1]) \
+                + rot_cw[2, k] * (b[i, 2] - t_cw[2])
+            u[k] = -(rot_cw[0, k] * ni0 + rot_cw[1, k] * ni1)
+        _cross(pc, u, m)
+        h = math.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2])
+        if h == 0.0:
+            return False
+        for k in range(3):
+            out[i, k] = u[k]
+            out[i, 3 + k] = m[k] / h
+        out[i, 6] = h
+    return True
+
+
+@njit(cache=True)
+def edge_lines_from_pose(p, rot, g, kmat, rot_cw, t_cw, out):
+    """Noise-free pixel lines (3, 2, 3), ``a^2 + b^2 = 1``, of both edges of each leg.
+
+    Axes from :func:`axes_plucker`, then eqs (7), (8) and (6). Returns False when the
+    camera centre is inside a cylinder.
+    """
+    pl = np.empty((3, 7))
+    if not axes_plucker(p, rot, g, rot_cw, t_cw, pl):
+        return False
+    kinv = np.linalg.inv(kmat)
+    n = np.empty((2, 3))
+    for i in range(3):
+        if not axis_to_edge_normals(pl[i, 0:3], pl[i, 6] * pl[i, 3:6], g[5], n):
+            return False
+        for j in range(2):
+            for k in range(3):
+                out[i, j, k] = n[j, 0] * kinv[0, k] + n[j, 1] * kinv[1, k] + n[j, 2] * kinv[2, k]
+            s = math.sqrt(out[i, j, 0] ** 2 + out[i, j, 1] ** 2)
+            for k in range(3):
+                out[i, j, k] /= s
+    return True
+
+
+@njit(cache=True)
+def paper_noise(lines, width, height, out):
+    """The paper's 1-pixel model on lines (n, 3): clip to ``[0, W] x [0, H]``, round the two
+    border points to whole pixels, rebuild the line through them. Missing lines -> zeros."""
+    pts = np.empty((4, 2))
+    for k in range(lines.shape[0]):
+        a, b, c = lines[k, 0], lines[k, 1], lines[k, 2]
+        npts = 0
+        if abs(b) > 1e-15:
+            for uu in (0.0, width):
+                v = -(a * uu + c) / b
+                if 0.0 <= v <= height:
+                    pts[npts, 0], pts[npts, 1] = uu, v
+                    npts += 1
+        if abs(a) > 1e-15:
+            for vv in (0.0, height):
+                uu = -(b * vv + c) / a
+                if 0.0 <= uu <= width:
+                    pts[npts, 0], pts[npts, 1] = uu, vv
+                    npts += 1
+        out[k, :] = 0.0
+        best, bi, bj = 0.0, 0, 0
+        for i in range(npts):
+            for j in range(i + 1, npts):
+                d = (pts[i, 0] - pts[j, 0]) ** 2 + (pts[i, 1] - pts[j, 1]) ** 2
+                if d > best:
+                    best, bi, bj = d, i, j
+        if best == 0.0:
+            continue
+        u0, v0 = np.round(pts[bi, 0]), np.round(pts[bi, 1])
+        u1, v1 = np.round(pts[bj, 0]), np.round(pts[bj, 1])
+        la, lb, lc = v0 - v1, u1 - u0, u0 * v1 - u1 * v0  # (u0, v0, 1) x (u1, v1, 1)
+        s = math.sqrt(la * la + lb * lb)
+        if s == 0.0:
+            continue
+        out[k, 0], out[k, 1], out[k, 2] = la / s, lb / s, lc / s

@@ -60,9 +60,14 @@ def edge_normals(pose: Pose, camera: PinholeCamera | None = None, params: MEPaMP
 
 
 def exact_edge_lines(pose: Pose, camera: PinholeCamera | None = None, params: MEPaMParams | None = None) -> np.ndarray:
-    """Noise-free pixel lines (3, 2, 3) of both silhouette edges of each leg."""
+    """Noise-free pixel lines (3, 2, 3) of both silhouette edges of each leg (compiled kernel)."""
     cam = camera or DEFAULT_CAMERA
-    return normal_to_pixel_line(edge_normals(pose, cam, params), cam)
+    p = params or DEFAULT_PARAMS
+    out = np.empty((3, 2, 3))
+    if not VK.edge_lines_from_pose(pose.position, pose.rotation, p.geometry_vector(), cam.K, cam.rotation,
+                                   cam.position_m, out):
+        raise ValueError("camera centre inside a leg's cylinder: no silhouette edges")
+    return out
 
 
 def edge_segments_px(pose: Pose, camera: PinholeCamera | None = None, params: MEPaMParams | None = None) -> np.ndarray:

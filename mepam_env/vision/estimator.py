@@ -99,12 +99,18 @@ def estimate_pose_from_lines(
     camera: PinholeCamera | None = None,
     params: MEPaMParams | None = None,
     near: Pose | None = None,
+    method: str = "closed_form",
 ) -> PoseEstimate:
-    """Closed-form pose from the six edge lines (3, 2, 3), any sign, scale and edge order.
+    """Pose from the six edge lines (3, 2, 3), any sign, scale and edge order.
 
     ``near`` (e.g. the previous estimate) picks the nearest assembly mode; without it
-    the working mode is returned. Never raises for bad numbers: returns ``ok=False``.
+    the working mode is returned. ``method``: ``"closed_form"`` (the paper's) or
+    ``"refined"`` (closed form, then the maximum-likelihood line-to-line refinement of
+    ``vision.refine``; the closed form is kept if the refinement fails, as ``reason`` says).
+    Never raises for bad numbers: returns ``ok=False``.
     """
+    if method != "closed_form" and method != "refined":
+        raise ValueError(f'method must be "closed_form" or "refined", got {method!r}')
     cam = camera or DEFAULT_CAMERA
     p = params or DEFAULT_PARAMS
     arr = np.asarray(lines, dtype=np.float64)
@@ -120,7 +126,12 @@ def estimate_pose_from_lines(
                             near_b, near is not None, b, rot, a, pl)
     mode = "nearest" if near is not None else "working"
     if status == VK.OK:
-        return PoseEstimate(Pose._trusted(b[0].copy(), rot), a, pl, True, "ok", int(n), mode)
+        est = PoseEstimate(Pose._trusted(b[0].copy(), rot), a, pl, True, "ok", int(n), mode)
+        if method == "refined":
+            from .refine import refine_closed_form
+
+            return refine_closed_form(est, arr, cam, p)
+        return est
     have_points = status == VK.NO_MODE
     return PoseEstimate(None, a if have_points else None, pl if have_points else None, False,
                         VK.STATUS_TEXT[status], int(n), mode)

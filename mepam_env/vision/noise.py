@@ -31,37 +31,6 @@ def parse_noise(noise) -> tuple[str, float]:
     raise ValueError(f'noise must be "none", "paper" or ("gaussian", sigma_px), got {noise!r}')
 
 
-def clip_line_to_image(line, width: float, height: float) -> np.ndarray | None:
-    """The two points (2, 2) where a line crosses the border of ``[0, W] x [0, H]``, or None."""
-    a, b, c = (float(x) for x in line)
-    pts = []
-    if abs(b) > 1e-15:
-        for u in (0.0, width):
-            v = -(a * u + c) / b
-            if 0.0 <= v <= height:
-                pts.append((u, v))
-    if abs(a) > 1e-15:
-        for v in (0.0, height):
-            u = -(b * v + c) / a
-            if 0.0 <= u <= width:
-                pts.append((u, v))
-    if len(pts) < 2:
-        return None
-    pts_a = np.array(pts)
-    # the two crossing points farthest apart (corners may be found twice)
-    d = ((pts_a[:, None, :] - pts_a[None, :, :]) ** 2).sum(-1)
-    i, j = np.unravel_index(np.argmax(d), d.shape)
-    if d[i, j] == 0.0:
-        return None
-    return pts_a[[i, j]]
-
-
-def line_through(p0, p1) -> np.ndarray:
-    """Line (a, b, c), a^2 + b^2 = 1, through two pixel points."""
-    line = np.cross([p0[0], p0[1], 1.0], [p1[0], p1[1], 1.0])
-    return line / math.hypot(line[0], line[1])
-
-
 def fit_line_tls(points) -> np.ndarray:
     """Total-least-squares line (a, b, c), a^2 + b^2 = 1, through points (n, 2), n >= 2."""
     pts = np.asarray(points, dtype=float)
@@ -92,17 +61,12 @@ def clip_segment_to_image(p0, p1, width: float, height: float) -> tuple[np.ndarr
 
 
 def apply_paper_noise(lines, width: int, height: int) -> np.ndarray:
-    """The paper's model on lines (..., 3): border points rounded to whole pixels."""
-    flat = np.asarray(lines, dtype=float).reshape(-1, 3)
-    out = np.zeros_like(flat)
-    for k, line in enumerate(flat):
-        pts = clip_line_to_image(line, width, height)
-        if pts is None:
-            continue
-        rounded = np.round(pts)
-        if np.array_equal(rounded[0], rounded[1]):
-            continue
-        out[k] = line_through(rounded[0], rounded[1])
+    """The paper's model on lines (..., 3): border points rounded to whole pixels (compiled)."""
+    from ._kernels import paper_noise
+
+    flat = np.ascontiguousarray(lines, dtype=np.float64).reshape(-1, 3)
+    out = np.empty_like(flat)
+    paper_noise(flat, float(width), float(height), out)
     return out.reshape(np.shape(lines))
 
 

@@ -1,0 +1,222 @@
+"""Pose sources of the haptic loop: where the controller's X_hat comes from.
+
+Like robosuite's ``Observable``, a camera source is a sensor with a sampling
+rate, a corrupter (the noise model, or the real rendering + extraction) and a
+delay. Frame k is captured at the first control step at or after ``k / rate_hz``
+(from the true state then), becomes available ``latency_s`` later, and the last
+available estimate is held in between. Mode selection tracks the held estimate.
+
+==============  =============================================================
+name            X_hat
+==============  =============================================================
+``oracle``      ground truth, every control step
+``encoder``     forward kinematics of the encoder angles, every control step
+``vision``      analytic edge lines + noise model -> closed-form estimator
+``vision_image``  rendered leg-camera frames -> ``extract_leg_lines`` -> estimator
+==============  =============================================================
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from ..kinematics import _kernels as KK
+from ..params import MEPaMParams
+from ..pose import Pose
+from ..vision import _kernels as VK
+from ..vision.camera import PinholeCamera
+from ..vision.estimator import estimate_pose_from_lines, leg_edge_lines
+from ..vision.noise import parse_noise
+
+POSE_SOURCES = ("oracle", "encoder", "vision", "vision_image")
+
+
+class PoseSource:
+    """Base: holds the current estimate (vertices, rotation, Plücker lines, status).
+
+    Attributes (read after :meth:`update`):
+        vertices: (3, 3) B_i of X_hat (F0, m); rotation (3, 3); plucker (3, 7) of its axes.
+        ok: the latest attempt succeeded; failing_s: how long it has been failing (s).
+        age_s: time since the held estimate's frame was captured (s).
+        lines: (3, 2, 3) last edge lines used (zeros for non-camera sources).
+    """
+
+    name = "base"
+
+    def __init__(self, params: MEPaMParams, camera: PinholeCamera) -> None:
+        self.params = params
+        self.camera = camera
+        self._g = params.geometry_vector()
+        self.vertices = np.zeros((3, 3))
+        self.rotation = np.eye(3)
+        self.plucker = np.zeros((3, 7))
+        self.lines = np.zeros((3, 2, 3))
+        self.ok = True
+        self.age_s = 0.0
+        self.failing_s = 0.0
+        self._fail_since: float | None = None
+
+    # -- shared helpers ----------------------------------------------------------
+    def _hold(self, vertices, rotation, plucker=None) -> None:
+        self.vertices[:] = vertices
+        self.rotation[:] = rotation
+        if plucker is None:
+            VK.axes_plucker(self.vertices[0], self.rotation, self._g, self.camera.rotation,
+                            self.camera.position_m, self.plucker)
+        else:
+            self.plucker[:] = plucker
+
+    def _status(self, ok: bool, t_s: float) -> None:
+        self.ok = ok
+        if ok:
+            self._fail_since = None
+            self.failing_s = 0.0
+        else:
+            if self._fail_since is None:
+                self._fail_since = t_s
+            self.failing_s = t_s - self._fail_since
+
+    def pose(self) -> Pose:
+        """The held estimate as a Pose (a copy)."""
+        return Pose._trusted(self.vertices[0].copy(), self.rotation.copy())
+
+    # -- interface ---------------------------------------------------------------
+    def reset(self, truth: Pose, q: np.ndarray, t_s: float, rng: np.random.Generator, sim=None) -> None:
+        """Start from the true pose (the device is calibrated at reset)."""
+        self._hold(truth.vertices(self.params), truth.rotation)
+        self.ok, self.age_s, self.failing_s, self._fail_since = True, 0.0, 0.0, None
+        self.rng = rng
+
+    def update(self, t_s: float, truth: Pose, q: np.ndarray, sim=None) -> None:
+        raise NotImplementedError
+
+
+class OraclePose(PoseSource):
+    name = "oracle"
+
+    def update(self, t_s, truth, q, sim=None):
+        self._hold(truth.vertices(self.params), truth.rotation)
+        self._status(True, t_s)
+
+
+class EncoderPose(PoseSource):
+    name = "encoder"
+
+    def update(self, t_s, truth, q, sim=None):
+        b = np.empty((3, 3))
+        rot = np.empty((3, 3))
+        ok = KK.forward_near(np.ascontiguousarray(q, dtype=np.float64), self._g, self.vertices, True, b, rot) > 0
+        if ok:
+            self._hold(b, rot)
+        self._status(ok, t_s)
+
+
+class CameraPose(PoseSource):
+    """A camera sensor at ``rate_hz`` with ``latency_s``; subclasses implement :meth:`measure`."""
+
+    def __init__(self, params, camera, rate_hz: float = 250.0, latency_s: float = 0.004) -> None:
+        super().__init__(params, camera)
+        if not (math.isfinite(rate_hz) and rate_hz > 0.0):
+            raise ValueError(f"camera_hz must be > 0 Hz, got {rate_hz!r}")
+        if not (math.isfinite(latency_s) and latency_s >= 0.0):
+            raise ValueError(f"camera_latency_s must be >= 0 s, got {latency_s!r}")
+        self.rate_hz = float(rate_hz)
+        self.latency_s = float(latency_s)
+        self._pending: deque = deque()
+
+    def reset(self, truth, q, t_s, rng, sim=None):
+        super().reset(truth, q, t_s, rng, sim)
+        self._pending.clear()
+        self._next_frame = 0
+        self._t0 = t_s
+        self._frame_t = t_s
+
+    def measure(self, truth: Pose, sim):
+        """One frame -> (ok, vertices, rotation, plucker, lines)."""
+        raise NotImplementedError
+
+    def update(self, t_s, truth, q, sim=None):
+        eps = 1e-9
+        period = 1.0 / self.rate_hz
+        while self._t0 + self._next_frame * period <= t_s + eps:
+            self._pending.append((t_s + self.latency_s, t_s, self.measure(truth, sim)))
+            self._next_frame += 1
+        while self._pending and self._pending[0][0] <= t_s + eps:
+            _, captured, (ok, b, rot, pl, lines) = self._pending.popleft()
+            if ok:
+                self._hold(b, rot, pl)
+                self._frame_t = captured
+            self.lines = lines
+            self._status(ok, t_s)
+        self.age_s = t_s - self._frame_t
+
+    def _estimate(self, lines, camera):
+        est = estimate_pose_from_lines(lines, camera, self.params, near=self.pose())
+        if not est.ok:
+            return False, None, None, None, lines
+        return True, est.pose.vertices(self.params), est.pose.rotation, est.plucker, lines
+
+
+class VisionPose(CameraPose):
+    """Analytic edge lines of the true pose through a noise model (``vision.noise``)."""
+
+    name = "vision"
+
+    def __init__(self, params, camera, rate_hz=250.0, latency_s=0.004, noise="paper") -> None:
+        super().__init__(params, camera, rate_hz, latency_s)
+        parse_noise(noise)
+        self.noise = noise
+
+    def measure(self, truth, sim):
+        try:
+            lines = leg_edge_lines(truth, self.camera, self.params, self.noise, self.rng)
+        except ValueError:  # camera inside a cylinder: nothing seen
+            return False, None, None, None, np.zeros((3, 2, 3))
+        return self._estimate(lines, self.camera)
+
+
+class VisionImagePose(CameraPose):
+    """Rendered leg-camera frames at ``image_size`` -> OpenCV edge extraction -> estimator."""
+
+    name = "vision_image"
+
+    def __init__(self, params, camera, rate_hz=250.0, latency_s=0.004, image_size=(640, 480)) -> None:
+        super().__init__(params, camera, rate_hz, latency_s)
+        self.image_camera = camera.scaled(*image_size)
+        self.image_size = tuple(int(x) for x in image_size)
+        self.image: np.ndarray | None = None
+
+    def measure(self, truth, sim):
+        from ..vision.extraction import extract_leg_lines
+
+        if sim is None:
+            raise ValueError("vision_image needs the simulator to render frames")
+        self.image = sim.render_camera(*self.image_size)
+        ext = extract_leg_lines(self.image, self.image_camera, self.params, prior=self.lines if self.lines.any() else None)
+        if not ext.ok:
+            return False, None, None, None, np.zeros((3, 2, 3))
+        return self._estimate(ext.lines, self.image_camera)
+
+
+def make_pose_source(
+    name: str,
+    params: MEPaMParams,
+    camera: PinholeCamera,
+    camera_hz: float = 250.0,
+    camera_latency_s: float = 0.004,
+    noise="paper",
+    image_size=(640, 480),
+) -> PoseSource:
+    """Build a pose source by name (see the module table)."""
+    if name == "oracle":
+        return OraclePose(params, camera)
+    if name == "encoder":
+        return EncoderPose(params, camera)
+    if name == "vision":
+        return VisionPose(params, camera, camera_hz, camera_latency_s, noise)
+    if name == "vision_image":
+        return VisionImagePose(params, camera, camera_hz, camera_latency_s, image_size)
+    raise ValueError(f"pose_source must be one of {POSE_SOURCES}, got {name!r}")

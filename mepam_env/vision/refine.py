@@ -1,0 +1,290 @@
+"""Maximum-likelihood refinement of the platform pose from the six silhouette edges.
+
+The closed loops make the pose the only unknown: it fixes the vertices B_i, hence
+the leg axes ``B_i + t y_i`` (known directions y_i, known radius R), hence the two
+edges of each leg (eqs 7, 8) and their pixel lines (eq. 6). Levenberg-Marquardt
+over the pose, started from the closed-form estimate, minimises one of:
+
+* ``"points"``: the perpendicular pixel distance of every observed edge point to
+  its predicted edge line. For i.i.d. N(0, sigma^2) noise on the points' u and v
+  this is the exact maximum-likelihood problem (each point's place along its edge
+  is a nuisance parameter, profiled out);
+* ``"lines"``: for observed lines of any sign and scale, the signed distances to
+  the predicted line of the two points where each observed line crosses the
+  image border (equal weights: a fitted line carries no point count).
+
+Both costs are quadratic forms in the predicted lines, compressed per edge to 3x3
+weights (:class:`EdgeObservations`), so an iteration costs the same for 6 lines
+or 10,000 points; the Jacobian is analytic (``_refine_kernels``). Edge order
+within a leg is unknown and matched at the start pose. Perturbation and
+covariance parametrisation: ``theta = (dp, w)`` in F0, ``B_1 <- B_1 + dp``,
+``R <- Exp(w) R``; covariance ``sigma^2 (J^T J)^{-1}`` (m, rad).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..params import DEFAULT_PARAMS, MEPaMParams
+from ..pose import Pose
+from . import _refine_kernels as RK
+from .camera import DEFAULT_CAMERA, PinholeCamera
+from .cylinder import edge_segments_px
+from .noise import clip_segment_to_image, fit_line_tls
+
+_INF_COV = np.diag(np.full(6, np.inf))
+_INF_COV.setflags(write=False)
+
+
+@functools.lru_cache(maxsize=32)
+def _camera_arrays(camera: PinholeCamera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """K^{-1}, camera-to-F0 rotation and camera centre (cached per camera instance)."""
+    k = camera.K
+    kinv = np.array([[1 / k[0, 0], -k[0, 1] / (k[0, 0] * k[1, 1]), (k[0, 1] * k[1, 2] - k[0, 2] * k[1, 1])
+                      / (k[0, 0] * k[1, 1])], [0.0, 1 / k[1, 1], -k[1, 2] / k[1, 1]], [0.0, 0.0, 1.0]])
+    return kinv, np.ascontiguousarray(camera.rotation), np.ascontiguousarray(camera.position_m)
+
+
+# ---- edge points ---------------------------------------------------------------
+
+
+def visible_segments(pose: Pose, camera: PinholeCamera | None = None, params: MEPaMParams | None = None):
+    """Per edge ``[leg][edge]``: ``(q0, q1, n)``, the generator segment clipped to the image
+    and its number of sample points (one per whole pixel of length), or None when fewer
+    than 2 (the sampling of ``vision.noise.apply_gaussian_noise``)."""
+    cam = camera or DEFAULT_CAMERA
+    segs = edge_segments_px(pose, cam, params)
+    out = []
+    for leg in segs:
+        row = []
+        for p0, p1 in leg:
+            clipped = clip_segment_to_image(p0, p1, cam.width_px, cam.height_px)
+            n = 0 if clipped is None else int(math.floor(np.linalg.norm(clipped[1] - clipped[0])))
+            row.append((clipped[0], clipped[1], n) if n >= 2 else None)
+        out.append(tuple(row))
+    return tuple(out)
+
+
+@dataclass(frozen=True, eq=False)
+class EdgePoints:
+    """Noisy edge points ``points[leg][edge]`` (n, 2) px (empty when unseen) and their
+    total-least-squares lines (3, 2, 3) (zeros when unseen), as the closed form sees them."""
+
+    points: tuple
+    lines: np.ndarray
+
+
+def gaussian_edge_points(pose: Pose, camera: PinholeCamera | None = None, params: MEPaMParams | None = None,
+                         sigma_px: float = 1.0, rng: np.random.Generator | None = None) -> EdgePoints:
+    """The gaussian noise model's edge points: same sampling and same draws from ``rng`` as
+    ``leg_edge_lines(pose, noise=("gaussian", sigma_px), rng=rng)``, whose lines are ``.lines``."""
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError("rng must be a numpy.random.Generator")
+    if not (isinstance(sigma_px, (int, float)) and math.isfinite(sigma_px) and sigma_px >= 0.0):
+        raise ValueError(f"sigma_px must be a finite number >= 0, got {sigma_px!r}")
+    lines = np.zeros((3, 2, 3))
+    pts = []
+    for i, leg in enumerate(visible_segments(pose, camera, params)):
+        row = []
+        for e, seg in enumerate(leg):
+            if seg is None:
+                row.append(np.zeros((0, 2)))
+                continue
+            q0, q1, n = seg
+            t = (np.arange(n) + 0.5) / n
+            x = q0 + t[:, None] * (q1 - q0) + rng.normal(0.0, sigma_px, (n, 2))
+            lines[i, e] = fit_line_tls(x)
+            row.append(x)
+        pts.append(tuple(row))
+    return EdgePoints(tuple(pts), lines)
+
+
+# ---- observations --------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class EdgeObservations:
+    """Compressed observations: residuals of observed edge e of leg i are ``weights[i, e] @ l``
+    for its matched predicted line l (a^2 + b^2 = 1). ``counts[i, e]`` scalar residuals
+    (points, or 2 per line; 0 when unseen); ``kind`` is "points" or "lines"."""
+
+    weights: np.ndarray
+    counts: np.ndarray
+    kind: str
+
+    @property
+    def n_residuals(self) -> int:
+        return int(self.counts.sum())
+
+    @classmethod
+    def from_lines(cls, lines, camera: PinholeCamera | None = None) -> "EdgeObservations":
+        """From observed lines (3, 2, 3), any sign and scale; zero or non-finite lines are unseen."""
+        cam = camera or DEFAULT_CAMERA
+        arr = np.ascontiguousarray(lines, dtype=np.float64)
+        if arr.shape != (3, 2, 3):
+            raise ValueError(f"lines must have shape (3, 2, 3) (leg, edge, (a, b, c)), got {arr.shape}")
+        w = np.empty((3, 2, 3, 3))
+        counts = np.empty((3, 2), dtype=np.int64)
+        RK.lines_to_weights(arr, float(cam.width_px), float(cam.height_px), w, counts)
+        return cls(w, counts, "lines")
+
+    @classmethod
+    def from_points(cls, points) -> "EdgeObservations":
+        """From edge points ``points[leg][edge]`` (n, 2) px (or an :class:`EdgePoints`)."""
+        pts = points.points if isinstance(points, EdgePoints) else points
+        if len(pts) != 3 or any(len(leg) != 2 for leg in pts):
+            raise ValueError("points must be indexed [leg][edge] with 3 legs of 2 edges")
+        w = np.empty((3, 2, 3, 3))
+        counts = np.empty((3, 2), dtype=np.int64)
+        for i in range(3):
+            for e in range(2):
+                x = np.ascontiguousarray(pts[i][e], dtype=np.float64).reshape(-1, 2)
+                if not np.all(np.isfinite(x)):
+                    raise ValueError(f"points[{i}][{e}] must be finite pixel coordinates")
+                counts[i, e] = RK.compress_points(x, w[i, e])
+        return cls(w, counts, "points")
+
+    @classmethod
+    def noise_free(cls, pose: Pose, camera: PinholeCamera | None = None,
+                   params: MEPaMParams | None = None) -> "EdgeObservations":
+        """Exact weights of the noise-free gaussian-model samples of ``pose`` (for the CRLB):
+        ``n`` points at ``q0 + t_k d``, ``t_k = (k + 1/2) / n``, have mean ``q0 + d / 2`` and
+        centred scatter ``d d^T (n^2 - 1) / (12 n)``."""
+        w = np.zeros((3, 2, 3, 3))
+        counts = np.zeros((3, 2), dtype=np.int64)
+        for i, leg in enumerate(visible_segments(pose, camera, params)):
+            for e, seg in enumerate(leg):
+                if seg is not None:
+                    q0, q1, n = seg
+                    d = q1 - q0
+                    w[i, e, 0] = math.sqrt(n) * np.array([*(q0 + 0.5 * d), 1.0])
+                    w[i, e, 1, :2] = math.sqrt((n * n - 1.0) / (12.0 * n)) * d
+                    counts[i, e] = n
+        return cls(w, counts, "points")
+
+
+def as_observations(observations, camera: PinholeCamera | None = None) -> EdgeObservations:
+    """EdgeObservations from EdgeObservations, EdgePoints, or lines (3, 2, 3)."""
+    if isinstance(observations, EdgeObservations):
+        return observations
+    if isinstance(observations, EdgePoints):
+        return EdgeObservations.from_points(observations)
+    if isinstance(observations, np.ndarray) or isinstance(observations, (list, tuple)) and np.shape(
+            observations) == (3, 2, 3):
+        return EdgeObservations.from_lines(observations, camera)
+    raise ValueError("observations must be EdgeObservations, EdgePoints or lines of shape (3, 2, 3)")
+
+
+def predicted_edge_lines(pose: Pose, camera: PinholeCamera | None = None,
+                         params: MEPaMParams | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted lines (3, 2, 3), a^2 + b^2 = 1, edges in ``edge_normals`` order, and their
+    analytic derivatives (3, 2, 3, 6) w.r.t. ``theta = (dp, w)``."""
+    cam, p = camera or DEFAULT_CAMERA, params or DEFAULT_PARAMS
+    kinv, rot_cw, t_cw = _camera_arrays(cam)
+    lines, jac = np.empty((3, 2, 3)), np.empty((3, 2, 3, 6))
+    if not RK.edge_lines(pose.position, pose.rotation, p.geometry_vector(), kinv, rot_cw, t_cw, lines, jac, True):
+        raise ValueError("camera centre inside a leg's cylinder: no silhouette edges")
+    return lines, jac
+
+
+# ---- refinement ----------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class RefinedEstimate:
+    """Result of :func:`refine_pose`.
+
+    Attributes:
+        pose: refined Pose (the start pose when nothing better was found; never NaN).
+        covariance: (6, 6) ``sigma^2 (J^T J)^{-1}`` of ``(dp of B_1 m, rotation vector rad)``,
+            F0; infinite diagonal when the pose is unobservable.
+        residual_rms_px: ``sqrt(cost / n_residuals)``.
+        iterations: Levenberg-Marquardt iterations.
+        converged: the step fell below ``xtol``.
+        ok: the pose and covariance are usable (observable problem, valid edges).
+        reason: "ok" or what went wrong.
+        sigma_px: noise level used for the covariance (given, or estimated from the residuals).
+    """
+
+    pose: Pose
+    covariance: np.ndarray
+    residual_rms_px: float
+    iterations: int
+    converged: bool
+    ok: bool
+    reason: str
+    sigma_px: float
+
+
+def _run(pose: Pose, obs: EdgeObservations, cam: PinholeCamera, p: MEPaMParams, max_iterations: int, xtol: float):
+    kinv, rot_cw, t_cw = _camera_arrays(cam)
+    pos, rot = np.empty(3), np.empty((3, 3))
+    jtj, cov, info = np.empty((6, 6)), np.empty((6, 6)), np.empty(2)
+    status = RK.refine(obs.weights, pose.position, pose.rotation, p.geometry_vector(), kinv, rot_cw, t_cw,
+                       max_iterations, xtol, pos, rot, jtj, cov, info)
+    return status, pos, rot, cov, info
+
+
+def refine_pose(initial_pose: Pose, observations, camera: PinholeCamera | None = None,
+                params: MEPaMParams | None = None, sigma_px: float | None = None,
+                max_iterations: int = 50, xtol: float = 1e-10) -> RefinedEstimate:
+    """Maximum-likelihood pose from edge observations, started from ``initial_pose``.
+
+    Args:
+        observations: :class:`EdgeObservations`, :class:`EdgePoints` (ML for gaussian
+            edge-point noise) or observed lines (3, 2, 3).
+        sigma_px: pixel noise for the covariance; None estimates it as
+            ``sqrt(cost / (n_residuals - 6))``.
+        xtol: convergence on the step ``|dp| / d3 + |w|``.
+    """
+    if not isinstance(initial_pose, Pose):
+        raise ValueError(f"initial_pose must be a Pose, got {type(initial_pose).__name__}")
+    if sigma_px is not None and not (isinstance(sigma_px, (int, float)) and math.isfinite(sigma_px)
+                                     and sigma_px > 0.0):
+        raise ValueError(f"sigma_px must be a finite number > 0 or None, got {sigma_px!r}")
+    if not (isinstance(max_iterations, (int, np.integer)) and max_iterations >= 1):
+        raise ValueError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+    if not (isinstance(xtol, (int, float)) and xtol > 0.0):
+        raise ValueError(f"xtol must be > 0, got {xtol!r}")
+    cam, p = camera or DEFAULT_CAMERA, params or DEFAULT_PARAMS
+    obs = as_observations(observations, cam)
+    n = obs.n_residuals
+    status, pos, rot, cov, info = _run(initial_pose, obs, cam, p, int(max_iterations), float(xtol))
+    cost = float(info[1])
+    if status == RK.NO_EDGES:
+        return RefinedEstimate(initial_pose, _INF_COV, math.inf, 0, False, False, RK.STATUS_TEXT[status],
+                               math.nan if sigma_px is None else float(sigma_px))
+    pose = Pose._trusted(pos, rot)
+    rms = math.sqrt(cost / n) if n > 0 else 0.0
+    sigma = float(sigma_px) if sigma_px is not None else (math.sqrt(cost / (n - 6)) if n > 6 else math.inf)
+    observable = status != RK.SINGULAR and n > 6 and math.isfinite(sigma)
+    if not observable:
+        return RefinedEstimate(pose, _INF_COV, rms, int(info[0]), False, False,
+                               RK.STATUS_TEXT[RK.SINGULAR], sigma)
+    cov = sigma * sigma * 0.5 * (cov + cov.T)
+    return RefinedEstimate(pose, cov, rms, int(info[0]), status == RK.OK, True, RK.STATUS_TEXT[status], sigma)
+
+
+def refine_closed_form(est, lines, camera: PinholeCamera, params: MEPaMParams):
+    """``estimate_pose_from_lines(..., method="refined")``: the closed-form PoseEstimate ``est``
+    refined on its own lines; A_i and the axes' Plücker coordinates follow the refined pose."""
+    from .estimator import PoseEstimate
+
+    if not est.ok:
+        return est
+    kinv, rot_cw, t_cw = _camera_arrays(camera)
+    w = np.empty((3, 2, 3, 3))
+    counts = np.empty((3, 2), dtype=np.int64)
+    RK.lines_to_weights(lines, float(camera.width_px), float(camera.height_px), w, counts)
+    status, pos, rot, _, info = _run(est.pose, EdgeObservations(w, counts, "lines"), camera, params, 50, 1e-10)
+    if status in (RK.NO_EDGES, RK.SINGULAR):
+        return PoseEstimate(est.pose, est.points, est.plucker, True, "ok (closed form; refinement failed: "
+                            + RK.STATUS_TEXT[status] + ")", est.n_modes, est.mode)
+    a, pl = np.empty((3, 3)), np.empty((3, 7))
+    RK.pose_axes(pos, rot, params.geometry_vector(), rot_cw, t_cw, a, pl)
+    reason = "ok" if status == RK.OK else "ok (refinement " + RK.STATUS_TEXT[status] + ")"
+    return PoseEstimate(Pose._trusted(pos, rot), a, pl, True, reason, est.n_modes, est.mode)
