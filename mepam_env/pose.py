@@ -130,6 +130,14 @@ class Pose:
             rotation_angle_rad(self.rotation, other.rotation),
         )
 
+    def __eq__(self, other) -> bool:
+        """Exact equality of position and rotation (use :meth:`error_to` for tolerances)."""
+        if not isinstance(other, Pose):
+            return NotImplemented
+        return bool(np.array_equal(self.position, other.position) and np.array_equal(self.rotation, other.rotation))
+
+    __hash__ = None
+
     def __repr__(self) -> str:
         x = self.to_vector()
         return "Pose(x=%.6f, y=%.6f, z=%.6f, phi=%.6f, theta=%.6f, psi=%.6f)" % tuple(x)

@@ -27,12 +27,14 @@ class ControlOutput:
     tau_nm: np.ndarray  # (6,) commanded motor torques after clipping
     tau_unclipped_nm: np.ndarray  # (6,) before clipping
     saturated: np.ndarray  # (6,) bool
-    twist_hat: np.ndarray  # (6,) (v of the centroid, omega), F0
-    ok: bool  # False when J(X_hat) was singular (torques zero except gravity)
+    ok: bool  # False when J(X_hat) was singular (J^T F replaced by zeros)
 
 
 class HapticController:
     """tau = J(X_hat)^T F + tau_g, clipped (see the module docstring).
+
+    Call :meth:`begin` once per step (factor J, estimate the twist), then
+    :meth:`torques` with the wrench to render.
 
     Args:
         params: device parameters (geometry, torque limit).
@@ -44,36 +46,32 @@ class HapticController:
         self.gravity = gravity
         self._g = params.geometry_vector()
         self._j = np.zeros((6, 6))
+        self.twist_hat = np.zeros(6)
+        self.jacobian_ok = True
         self.limit_nm = params.motor_torque_limit_nm
-        self.out = ControlOutput(np.zeros(6), np.zeros(6), np.zeros(6, bool), np.zeros(6), True)
+        self.out = ControlOutput(np.zeros(6), np.zeros(6), np.zeros(6, bool), True)
+        self._tau = np.zeros(6)
 
-    def jacobian(self, q: np.ndarray, vertices_hat: np.ndarray) -> bool:
-        """Factor J(q, X_hat) for this step; returns False at a singular X_hat."""
-        return KK.full_jacobian(q, vertices_hat, self._g, self._j) == KK.OK
+    def begin(self, q: np.ndarray, qd: np.ndarray, vertices_hat: np.ndarray) -> np.ndarray:
+        """Factor J(q, X_hat) and return the estimated centroid twist (v_c, omega), F0."""
+        self.jacobian_ok = KK.haptic_jacobian(q, qd, vertices_hat, self._g, self._j, self.twist_hat) == KK.OK
+        return self.twist_hat
 
-    def centroid_twist(self, qd: np.ndarray, vertices_hat: np.ndarray) -> np.ndarray:
-        """Estimated (v of the centroid, omega) from the encoder rates (call after :meth:`jacobian`)."""
-        t = self._j @ qd
-        r = vertices_hat.mean(axis=0) - vertices_hat[0]
-        w = t[3:]
-        t[:3] += (w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2], w[0] * r[1] - w[1] * r[0])
-        return t
-
-    def torques(self, q: np.ndarray, vertices_hat: np.ndarray, wrench_centroid: np.ndarray,
-                extra_tau_nm: np.ndarray | None = None, ok: bool = True) -> ControlOutput:
-        """Motor torques for a wrench at the estimated centroid (call after :meth:`jacobian`)."""
-        f = wrench_centroid[:3]
-        r = vertices_hat.mean(axis=0) - vertices_hat[0]
-        w = wrench_centroid.copy()
-        w[3:] += (r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0])
-        tau = self._j.T @ w if ok else np.zeros(6)
+    def torques(self, q: np.ndarray, vertices_hat: np.ndarray, wrench_centroid: np.ndarray | None,
+                extra_tau_nm: np.ndarray | None = None, gravity: bool = True) -> ControlOutput:
+        """Clipped ``J^T F + extra + tau_g`` for a wrench at the estimated centroid (after :meth:`begin`)."""
+        tau = self._tau
+        if wrench_centroid is not None and self.jacobian_ok:
+            KK.haptic_torques(self._j, vertices_hat, wrench_centroid, tau)
+        else:
+            tau[:] = 0.0
         if extra_tau_nm is not None:
             tau += extra_tau_nm
-        if self.gravity is not None:
+        if gravity and self.gravity is not None:
             tau += self.gravity.torques(q)
         o = self.out
         o.tau_unclipped_nm[:] = tau
         np.clip(tau, -self.limit_nm, self.limit_nm, out=o.tau_nm)
         np.not_equal(o.tau_nm, tau, out=o.saturated)
-        o.ok = ok
+        o.ok = self.jacobian_ok
         return o

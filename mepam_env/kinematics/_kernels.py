@@ -298,8 +298,8 @@ def condition_numbers(q, b, g):
     js = np.empty((6, 6))
     jp = np.empty((6, 6))
     jacobians(q, b, g, js, jp)
-    s_s = np.linalg.svd(js, compute_uv=False)
-    s_p = np.linalg.svd(jp, compute_uv=False)
+    s_s = np.linalg.svd(js)[1]
+    s_p = np.linalg.svd(jp)[1]
     cs = s_s[0] / s_s[-1] if s_s[-1] > 0.0 else np.inf
     cp = s_p[0] / s_p[-1] if s_p[-1] > 0.0 else np.inf
     return cs, cp
@@ -321,3 +321,36 @@ def forward_near(q, g, near_b, use_near, b_out, rot_out):
     b_out[:, :] = bm[best]
     rotation_from_vertices(b_out, rot_out)
     return n
+
+
+@njit(cache=True)
+def haptic_jacobian(q, qd, b, g, j_out, twist_out):
+    """Control-loop front half: J(q, X_hat) into j_out and the estimated centroid twist
+    ``(v_c, omega) = (v_B1 + omega x (c - B_1), omega)`` from the encoder rates.
+    Returns OK or SINGULAR (both outputs zero)."""
+    status = full_jacobian(q, b, g, j_out)
+    if status != OK:
+        twist_out[:] = 0.0
+        return status
+    t = j_out @ qd
+    rx = (b[1, 0] + b[2, 0] - 2.0 * b[0, 0]) / 3.0
+    ry = (b[1, 1] + b[2, 1] - 2.0 * b[0, 1]) / 3.0
+    rz = (b[1, 2] + b[2, 2] - 2.0 * b[0, 2]) / 3.0
+    twist_out[0] = t[0] + t[4] * rz - t[5] * ry
+    twist_out[1] = t[1] + t[5] * rx - t[3] * rz
+    twist_out[2] = t[2] + t[3] * ry - t[4] * rx
+    twist_out[3], twist_out[4], twist_out[5] = t[3], t[4], t[5]
+    return OK
+
+
+@njit(cache=True)
+def haptic_torques(j, b, wrench_c, tau_out):
+    """Control-loop back half: ``tau = J^T w_B1`` for a wrench (f, m) at the centroid of b."""
+    rx = (b[1, 0] + b[2, 0] - 2.0 * b[0, 0]) / 3.0
+    ry = (b[1, 1] + b[2, 1] - 2.0 * b[0, 1]) / 3.0
+    rz = (b[1, 2] + b[2, 2] - 2.0 * b[0, 2]) / 3.0
+    w = wrench_c.copy()
+    w[3] += ry * wrench_c[2] - rz * wrench_c[1]
+    w[4] += rz * wrench_c[0] - rx * wrench_c[2]
+    w[5] += rx * wrench_c[1] - ry * wrench_c[0]
+    tau_out[:] = j.T @ w

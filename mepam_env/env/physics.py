@@ -1,0 +1,81 @@
+"""Named queries on the simulated device that the environment needs every step.
+
+Thin and allocation-light readers of ``MEPaMSim.data`` (dm_control's ``Physics``
+helpers in spirit): true pose, true centroid twist, the felt wrench, and the exact
+gravity model of the compiled MuJoCo model.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..control.gravity import GravityModel
+from ..pose import Pose
+from ..sim import ACTUATOR_NAMES, MEPaMSim
+
+
+class DevicePhysics:
+    """Cached ids and buffers over a :class:`~mepam_env.sim.MEPaMSim`."""
+
+    def __init__(self, sim: MEPaMSim) -> None:
+        self.sim = sim
+        m = sim.model
+        self.model, self.data = m, sim.data
+        self._platform = m.body("platform").id
+        self._handle_site = m.site("handle").id
+        fs, ts = m.sensor("handle_force"), m.sensor("handle_torque")
+        self._f_adr, self._t_adr = int(fs.adr[0]), int(ts.adr[0])
+        self._act = np.array([m.actuator(n).id for n in ACTUATOR_NAMES])
+        self._vel = np.zeros(6)
+        self.centroid_local = sim.params.centroid_local()
+
+    def true_pose(self) -> Pose:
+        d = self.data
+        return Pose._trusted(d.xpos[self._platform].copy(), d.xmat[self._platform].reshape(3, 3).copy())
+
+    def centroid_twist(self, pose: Pose) -> np.ndarray:
+        """True (v of the centroid, omega) of the platform in F0."""
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._platform, self._vel, 0)
+        w0, w1, w2, v0, v1, v2 = self._vel
+        r0, r1, r2 = pose.rotation @ self.centroid_local
+        return np.array([v0 + w1 * r2 - w2 * r1, v1 + w2 * r0 - w0 * r2, v2 + w0 * r1 - w1 * r0, w0, w1, w2])
+
+    def felt_wrench(self) -> np.ndarray:
+        """(f, m) the device exerts on the user's hand through the grip (N, N m), F0."""
+        d = self.data
+        r = d.site_xmat[self._handle_site].reshape(3, 3)
+        return np.concatenate([r @ d.sensordata[self._f_adr:self._f_adr + 3], r @ d.sensordata[self._t_adr:self._t_adr + 3]])
+
+    def actuator_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Encoder angles and rates (6,) each (rad, rad/s)."""
+        d = self.data
+        return d.actuator_length[self._act].copy(), d.actuator_velocity[self._act].copy()
+
+    def diverged(self) -> bool:
+        """Non-finite state or MuJoCo's bad-qacc / instability warnings."""
+        d = self.data
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            return True
+        return int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number) > 0
+
+    def gravity_model(self) -> GravityModel:
+        """Exact gravity model of the compiled model: body masses and centres of mass."""
+        m, p = self.model, self.sim.params
+        arm_a, com_a, arm_b, com_b, end = [], [], [], [], []
+        plat = float(m.body_mass[self._platform]) / 3.0
+        for i in (1, 2, 3):
+            ba, bb = m.body(f"leg{i}_arm_a").id, m.body(f"leg{i}_arm_b").id
+            arm_a.append(float(m.body_mass[ba]))
+            com_a.append(float(np.linalg.norm(m.body_ipos[ba])))
+            arm_b.append(float(m.body_mass[bb]))
+            com_b.append(float(np.linalg.norm(m.body_ipos[bb])))
+            e = plat
+            for name in (f"leg{i}_link", f"leg{i}_sleeve", f"leg{i}_ucross", f"leg{i}_uend"):
+                try:
+                    e += float(m.body_mass[m.body(name).id])
+                except KeyError:
+                    pass
+            end.append(e)
+        return GravityModel.from_masses(p, arm_a, com_a, arm_b, com_b, end)
+

@@ -1,0 +1,110 @@
+"""What happens in an episode: the virtual environment rendered and the user's hand.
+
+``task`` and ``profile`` arguments accept a registered name, an instance, or a
+sequence of either (one is drawn per episode with the env's generator). The
+user's arm always holds the hand with a compliant impedance toward an *anchor*
+(``USER_ARM``); force profiles push on the hand on top of it (anchor fixed at
+the start), intent profiles move the anchor (``follow_path``; ``paper``: the
+anchor follows the platform pose of the paper's actuator trajectory, so the user
+replays it through the hand).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from ..haptics import Profile, VirtualEnv, make_profile, make_virtual_env
+from ..kinematics import _kernels as KK
+from ..params import MEPaMParams
+from ..sim import HandParams
+
+TRAIN_PROFILES = ("push_into_wall", "step", "pulse_train", "sine", "band_limited_random", "follow_path")
+"""Default training mix of user profiles."""
+HELD_OUT_PROFILES = ("ramp", "chirp", "constant", "paper")
+"""Profiles kept out of the default training mix (the benchmark's held-out set)."""
+
+USER_ARM = dict(arm_stiffness_n_per_m=100.0, arm_damping_ns_per_m=4.0,
+                arm_rot_stiffness_nm_per_rad=0.5, arm_rot_damping_nms_per_rad=0.02)
+"""Impedance of the user's arm pulling the hand toward its anchor (N/m, N s/m, N m/rad, N m s/rad)."""
+
+
+def with_user_arm(hand: HandParams) -> HandParams:
+    """The hand with the user-arm impedance (unless the caller already set one)."""
+    return hand if hand.uses_arm else replace(hand, **USER_ARM)
+
+
+def _choices(value, kind: str):
+    if isinstance(value, (list, tuple)) and not (kind == "profile" and isinstance(value, Profile)):
+        if len(value) == 0:
+            raise ValueError(f"{kind} sequence must not be empty")
+        return tuple(value)
+    return (value,)
+
+
+class Scenario:
+    """Resolves the ``task`` and ``profile`` arguments and drives the hand each step."""
+
+    def __init__(self, task, profile, params: MEPaMParams, control_dt_s: float) -> None:
+        self.params = params
+        self.dt = control_dt_s
+        self._tasks = _choices(task, "task")
+        self._profiles = _choices(profile, "profile")
+        for t in self._tasks:  # validate names now (fail at construction, not at reset)
+            self._make_task(t)
+        for p in self._profiles:
+            self._make_profile(p, np.random.default_rng(0))
+        self.venv: VirtualEnv | None = None
+        self.profile: Profile | None = None
+        self.task_name = self.profile_name = ""
+
+    def _make_task(self, t) -> VirtualEnv:
+        if isinstance(t, VirtualEnv):
+            return t
+        if isinstance(t, str):
+            return make_virtual_env(t, dt_s=self.dt)
+        raise ValueError(f"task must be a virtual-environment name, a VirtualEnv or a sequence of them, got {t!r}")
+
+    def _make_profile(self, p, rng) -> Profile:
+        if isinstance(p, Profile):
+            p.reset(rng)
+            return p
+        if isinstance(p, str):
+            return make_profile(p, rng=rng)
+        raise ValueError(f"profile must be a profile name, a Profile or a sequence of them, got {p!r}")
+
+    def reset(self, rng: np.random.Generator, sim, q0: np.ndarray, start_vertices: np.ndarray) -> None:
+        t = self._tasks[int(rng.integers(len(self._tasks)))] if len(self._tasks) > 1 else self._tasks[0]
+        p = self._profiles[int(rng.integers(len(self._profiles)))] if len(self._profiles) > 1 else self._profiles[0]
+        self.venv = self._make_task(t)
+        self.profile = self._make_profile(p, np.random.default_rng(rng.integers(2**63)))
+        self.task_name = t if isinstance(t, str) else type(t).__name__
+        self.profile_name = p if isinstance(p, str) else type(p).__name__
+        self._q0 = np.array(q0, dtype=np.float64)
+        self._paper_b = np.array(start_vertices, dtype=np.float64)
+        self._anchor0 = sim.data.mocap_pos[sim._anchor_mocap].copy()
+        self._anchor_offset = self._anchor0 - start_vertices.mean(axis=0)  # hand centre vs platform centroid
+        self._g = self.params.geometry_vector()
+        self._b = np.empty((3, 3))
+        self._rot = np.empty((3, 3))
+        self._j = np.empty((6, 6))
+
+    def apply(self, t_s: float, sim) -> None:
+        """Set the user's wrench and anchor on the simulated hand for time ``t_s``."""
+        cmd = self.profile.command(t_s)
+        sim.set_hand_wrench(cmd.force_n, cmd.moment_nm)
+        if getattr(self.profile, "replays_actuator_trajectory", False):
+            dq, qd = self.profile.actuator_trajectory(t_s)
+            q = self._q0 + dq
+            if KK.forward_near(q, self._g, self._paper_b, True, self._b, self._rot) > 0:
+                self._paper_b[:] = self._b
+                KK.full_jacobian(q, self._b, self._g, self._j)
+                tw = self._j @ qd
+                c = self._b.mean(axis=0)
+                v = tw[:3] + np.cross(tw[3:], c - self._b[0])
+                sim.set_hand_anchor(c + self._rot @ (self._rot.T @ self._anchor_offset), self._rot, v, tw[3:])
+        elif cmd.anchor_m is not None:
+            vel = getattr(self.profile, "anchor_velocity_m_s", None)
+            sim.set_hand_anchor(np.asarray(cmd.anchor_m) + self._anchor_offset, None,
+                                None if vel is None else vel(t_s))

@@ -1,0 +1,135 @@
+"""MEPaM-Haptic-v0: Gymnasium / SB3 conformance, determinism, pickling, vector envs, physics."""
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import mepam_env  # noqa: F401  (registers the id)
+from mepam_env.env import MEPaMHapticEnv
+from mepam_env.haptics import PlaneWall, make_profile
+
+ID = "MEPaM-Haptic-v0"
+INFO_KEYS = ("pose_true", "pose_estimate", "estimation_error_m", "estimation_error_rad", "wrench_desired",
+             "wrench_ideal", "wrench_felt", "torques", "estimate_ok", "reward_transparency", "reward_action")
+
+
+@pytest.mark.parametrize("obs_mode", ["plucker", "state", "image"])
+@pytest.mark.parametrize("action_mode", ["residual", "wrench", "torque"])
+def test_gymnasium_check_env_without_warnings(obs_mode, action_mode):
+    env = gym.make(ID, obs_mode=obs_mode, action_mode=action_mode, render_mode="rgb_array")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=False)
+    assert not caught, [str(w.message) for w in caught]
+    env.close()
+
+
+def test_sb3_check_env():
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    for obs_mode in ("plucker", "image"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            sb3_check(MEPaMHapticEnv(obs_mode=obs_mode), warn=True)
+
+
+def test_module_syntax_id_and_info_terms():
+    env = gym.make("mepam_env:" + ID)
+    obs, info = env.reset(seed=1)
+    obs, reward, *_, info = env.step(env.action_space.sample())
+    for key in INFO_KEYS:
+        assert key in info
+    assert reward == pytest.approx(info["reward_transparency"] + info["reward_action"], abs=1e-12)
+    env.close()
+
+
+def rollout(env, seed, n):
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 6).astype(np.float32))
+        out += [obs, r, info["wrench_felt"], info["pose_estimate"].position]
+        if term or trunc:
+            obs, _ = env.reset()
+    return out
+
+
+def test_seeded_rollouts_are_identical_and_seeds_differ():
+    kw = dict(pose_source="vision", noise=("gaussian", 0.5))
+    a = rollout(MEPaMHapticEnv(**kw), 3, 300)
+    b = rollout(MEPaMHapticEnv(**kw), 3, 300)
+    c = rollout(MEPaMHapticEnv(**kw), 4, 300)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    assert any(not np.array_equal(x, y) for x, y in zip(a, c))
+
+
+def test_pickle_round_trip_continues_identically():
+    env = MEPaMHapticEnv()
+    env.reset(seed=5)
+    for _ in range(50):
+        env.step(np.full(6, 0.3, np.float32))
+    clone = pickle.loads(pickle.dumps(env))
+    for _ in range(100):
+        o1, r1, *_ = env.step(np.full(6, -0.2, np.float32))
+        o2, r2, *_ = clone.step(np.full(6, -0.2, np.float32))
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_make_vec(mode):
+    envs = gym.make_vec(ID, num_envs=2, vectorization_mode=mode)
+    obs, _ = envs.reset(seed=[1, 2])
+    assert obs.shape == (2, 62) and obs.dtype == np.float32
+    for _ in range(20):
+        obs, rew, term, trunc, info = envs.step(envs.action_space.sample())
+    assert np.all(np.isfinite(obs)) and np.all(np.isfinite(rew))
+    envs.close()
+
+
+def test_random_actions_never_give_nan():
+    rng = np.random.default_rng(0)
+    for kw in (dict(), dict(action_mode="torque"), dict(action_mode="wrench", pose_source="encoder"),
+               dict(obs_mode="state", task="sphere"), dict(task="spring", profile="follow_path")):
+        env = MEPaMHapticEnv(**kw)
+        env.reset(seed=0)
+        for _ in range(600):
+            obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 6).astype(np.float32))
+            assert np.all(np.isfinite(obs)) and np.isfinite(r)
+            assert env.observation_space.contains(obs)
+            if term or trunc:
+                env.reset()
+
+
+def test_oracle_quasi_static_wall_force_matches_ideal():
+    """Pushing quasi-statically into a 2000 N/m wall with the ground-truth pose: felt = ideal (2 %)."""
+    wall = PlaneWall(point_m=(0, 0, 0.176), normal=(0, 0, 1), stiffness_n_per_m=2000.0, damping_ns_per_m=4.0)
+    env = MEPaMHapticEnv(pose_source="oracle", task=wall, episode_length_s=3.0, reset_noise_m=0.0,
+                         profile=make_profile("push_into_wall", peak_force_n=3.0, ramp_s=1.0))
+    env.reset(seed=0)
+    felt, ideal = [], []
+    for k in range(3000):
+        _, _, term, _, info = env.step(np.zeros(6, np.float32))
+        assert not term, info["termination"]
+        if k >= 2500:
+            felt.append(info["wrench_felt"][2])
+            ideal.append(info["wrench_ideal"][2])
+    felt, ideal = np.mean(felt), np.mean(ideal)
+    assert ideal > 1.0  # in contact, pushing
+    assert abs(felt - ideal) <= 0.02 * ideal, (felt, ideal)
+
+
+def test_bad_arguments_raise_naming_them():
+    for kw, name in ((dict(obs_mode="pixels"), "obs_mode"), (dict(action_mode="x"), "action_mode"),
+                     (dict(pose_source="gps"), "pose_source"), (dict(control_hz=700.0), "control_hz"),
+                     (dict(camera_hz=-1.0), "camera_hz"), (dict(task="lava"), "lava"),
+                     (dict(profile="dance"), "dance"), (dict(noise="loud"), "noise"),
+                     (dict(episode_length_s=0.0), "episode_length_s"), (dict(image_size=(3, 3)), "image_size")):
+        with pytest.raises(ValueError, match=name):
+            MEPaMHapticEnv(**kw)
