@@ -1,0 +1,103 @@
+"""Baseline controllers with the SB3 ``predict`` interface.
+
+* :class:`ZeroResidual`: the paper's controller as is (``action_mode="residual"``).
+* :class:`RandomAgent`: uniform random actions (seeded).
+* :class:`DampedInertiaResidual`: what a control engineer writes first. In contact
+  (``F_d != 0``) it injects damping ``-b v_hat`` to settle the wall's spring-mass
+  mode; everywhere it adds ``m_c a_hat`` (a fraction of the device's effective mass
+  at the handle times the estimated acceleration, by finite differences of the
+  estimated twist, low-pass filtered) so the user feels less of the device's inertia.
+  Gravity is already compensated by the environment's controller.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mepam_env.env.observations import PLUCKER_SLICES, PROPRIO_START
+
+
+def _proprio(obs):
+    """The flat proprioceptive vector(s) laid out as the ``plucker`` observation, from either obs mode."""
+    if isinstance(obs, dict):
+        p = np.asarray(obs["proprio"])
+        pad = np.zeros(p.shape[:-1] + (PROPRIO_START,), dtype=p.dtype)
+        return np.concatenate([pad, p], axis=-1)
+    return np.asarray(obs)
+
+
+class _Baseline:
+    """SB3-style ``predict(obs, state=None, episode_start=None, deterministic=True)``."""
+
+    def __init__(self, action_space) -> None:
+        self.action_space = action_space
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = _proprio(observation)
+        batched = obs.ndim == 2
+        o = obs if batched else obs[None]
+        act = np.stack([self._act(row, k, episode_start) for k, row in enumerate(o)]).astype(np.float32)
+        return (act if batched else act[0]), state
+
+    def _act(self, obs, k, episode_start):
+        raise NotImplementedError
+
+
+class ZeroResidual(_Baseline):
+    """Always zero: the environment's F_d through J(X_hat)^T unchanged."""
+
+    def _act(self, obs, k, episode_start):
+        return np.zeros(self.action_space.shape)
+
+
+class RandomAgent(_Baseline):
+    """Uniform actions from a seeded generator."""
+
+    def __init__(self, action_space, seed: int = 0) -> None:
+        super().__init__(action_space)
+        self.rng = np.random.default_rng(seed)
+
+    def _act(self, obs, k, episode_start):
+        return self.rng.uniform(self.action_space.low, self.action_space.high)
+
+
+class DampedInertiaResidual(_Baseline):
+    """Damping injection in contact plus partial inertia compensation (module docstring).
+
+    Args:
+        action_space: the env's action space (residual mode).
+        residual_force_n, residual_moment_nm: the env's action scales.
+        control_dt_s: control period (for the acceleration estimate).
+        damping_ns_per_m: injected translational damping in contact.
+        mass_kg: compensated effective mass at the handle.
+        accel_cutoff_hz: low-pass cutoff of the acceleration estimate.
+    """
+
+    def __init__(self, action_space, residual_force_n: float = 2.0, residual_moment_nm: float = 0.1,
+                 control_dt_s: float = 1e-3, damping_ns_per_m: float = 4.0, mass_kg: float = 0.15,
+                 accel_cutoff_hz: float = 30.0) -> None:
+        super().__init__(action_space)
+        self.scale = np.array([residual_force_n] * 3 + [residual_moment_nm] * 3)
+        self.dt = control_dt_s
+        self.b = damping_ns_per_m
+        self.m = mass_kg
+        self.alpha = 1.0 - np.exp(-2 * np.pi * accel_cutoff_hz * control_dt_s)
+        self._prev: dict[int, np.ndarray] = {}
+        self._acc: dict[int, np.ndarray] = {}
+
+    def _act(self, obs, k, episode_start):
+        v = obs[PLUCKER_SLICES["twist_hat"]][:3].astype(np.float64)
+        fd = obs[PLUCKER_SLICES["wrench_desired"]][:3]
+        start = episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[k])
+        if start or k not in self._prev:
+            self._prev[k], self._acc[k] = v.copy(), np.zeros(3)
+        self._acc[k] += self.alpha * ((v - self._prev[k]) / self.dt - self._acc[k])
+        self._prev[k] = v.copy()
+        force = self.m * self._acc[k]
+        if np.any(fd != 0.0):
+            force = force - self.b * v
+        return np.clip(np.concatenate([force, np.zeros(3)]) / self.scale, -1.0, 1.0)
+
+
+BASELINES = {"zero": ZeroResidual, "random": RandomAgent, "handwritten": DampedInertiaResidual}
+"""name -> class; each takes the action space as its first argument."""
