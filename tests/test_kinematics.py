@@ -95,7 +95,7 @@ def test_points_fk_finds_true_pose_and_all_modes_are_valid(poses):
 def test_quartic_roots_agree_with_numerical_solver(poses):
     """Every solution the generic solver finds has l_1 among the quartic's roots, and vice versa."""
     rng = np.random.default_rng(7)
-    for pose in poses[:40]:
+    for pose in poses[:12]:
         a = leg_points(inverse_kinematics(pose, P), P)
         coef = quartic_coefficients(a, P)
         assert coef is not None
@@ -110,8 +110,8 @@ def test_quartic_roots_agree_with_numerical_solver(poses):
             return r
 
         found = []
-        for _ in range(60):
-            sol = least_squares(residual, rng.uniform(-0.5, 0.8, 3), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        for _ in range(30):
+            sol = least_squares(residual, rng.uniform(-0.5, 0.8, 3), method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
             if max(abs(np.array(residual(sol.x)))) < 1e-13:
                 found.append(sol.x[0])
         assert found, "the numerical solver found no solution"

@@ -1,0 +1,358 @@
+"""``MEPaMSim``: the MuJoCo model and data of the MEPaM with a small task-level API.
+
+Units: m, rad, N, N m, s; poses in F0 (:class:`~mepam_env.pose.Pose`: B_1 and
+``[i j k]``); actuator vectors ordered ``[q1a, q1b, q2a, q2b, q3a, q3b]`` (lower =
+arm A, upper = sun pulley / arm B), motor-side angles ``q = k theta``.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import mujoco
+import numpy as np
+
+from ..kinematics import inverse_kinematics
+from ..params import DEFAULT_PARAMS, MEPaMParams
+from ..pose import Pose
+from ..vision.camera import PinholeCamera
+from .assembly import leg_joints
+from .hand import DEFAULT_HAND, HandParams
+from .model import DEFAULT_CAMERA, DEFAULT_OPTIONS, HAND_GEOM_GROUP, LEGS, SimOptions, build_spec, home_pose
+
+ACTUATOR_NAMES = tuple(f"leg{i}_{k}" for i in LEGS for k in ("lower", "upper"))
+"""Motor names in the order of the actuator vectors."""
+
+_JOINT_FIELDS = {
+    "arm_a": "theta_a", "sun": "theta_sun", "arm_b": "phi_b", "slide": "slide", "cyl": "cyl", "u1": "u1", "u2": "u2",
+}
+"""Leg joint name suffix -> :class:`~mepam_env.sim.assembly.LegJoints` field."""
+
+
+class MEPaMSim:
+    """The simulated device: owns ``model`` (``mujoco.MjModel``) and ``data`` (``mujoco.MjData``).
+
+    Args:
+        params: device parameters (default: the paper's).
+        camera: leg camera (default: the paper's PinholeCamera at F0).
+        hand: the user's hand (default :data:`~mepam_env.sim.hand.DEFAULT_HAND`).
+        options: numerical settings (default :data:`~mepam_env.sim.model.DEFAULT_OPTIONS`).
+        spec_hook: optional callable editing the ``MjSpec`` before compilation
+            (e.g. to add marker geoms); it must not remove named elements.
+
+    The device starts at the home pose (paper's X_d0), at rest.
+    """
+
+    def __init__(
+        self,
+        params: MEPaMParams | None = None,
+        camera: PinholeCamera | None = None,
+        hand: HandParams | None = None,
+        options: SimOptions | None = None,
+        spec_hook: Callable[[mujoco.MjSpec], None] | None = None,
+    ) -> None:
+        self.params = params or DEFAULT_PARAMS
+        self.camera = camera or DEFAULT_CAMERA
+        self.hand = hand or DEFAULT_HAND
+        self.options = options or DEFAULT_OPTIONS
+        spec = build_spec(self.params, self.camera, self.hand, self.options)
+        if spec_hook is not None:
+            spec_hook(spec)
+        self.spec = spec
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._act_ids = np.array([m.actuator(n).id for n in ACTUATOR_NAMES])
+        self._platform = m.body("platform").id
+        self._hand_body = m.body("hand").id
+        self._anchor_mocap = int(m.body_mocapid[m.body("hand_anchor").id])
+        self._sleeve = np.array([m.body(f"leg{i}_sleeve").id for i in LEGS])
+        self._vertex_sites = np.array([m.site(f"platform_B{i}").id for i in LEGS])
+        self._belts = np.array([m.tendon(f"leg{i}_belt").id for i in LEGS])
+        self._handle_force = m.sensor("handle_force")
+        self._handle_torque = m.sensor("handle_torque")
+        self._hand_qadr = {n: int(m.joint(n).qposadr[0]) for n in ("hand_x", "hand_y", "hand_z", "hand_ball")}
+        self._leg_qadr = {
+            (i, j): int(m.joint(f"leg{i}_{j}").qposadr[0])
+            for i in LEGS for j in _JOINT_FIELDS
+        }
+        hand_dofs = [int(m.jnt_dofadr[m.joint(n).id]) for n in ("hand_x", "hand_y", "hand_z")]
+        hand_dofs += [int(m.jnt_dofadr[m.joint("hand_ball").id]) + k for k in range(3)]
+        self._device_dofs = np.setdiff1d(np.arange(m.nv), hand_dofs)  # rows of static_torques
+        self._user_wrench = np.zeros(6)
+        self._anchor_vel = np.zeros(6)
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._scene_options: dict[bool, mujoco.MjvOption] = {}
+        self.set_pose(home_pose(self.params))
+
+    # ---- state -----------------------------------------------------------------
+    def reset(self, pose: Pose | None = None) -> np.ndarray:
+        """``mj_resetData`` (time 0, warnings cleared, no user wrench) then :meth:`set_pose`
+        (default: the home pose). Returns the actuator angles (6,)."""
+        mujoco.mj_resetData(self.model, self.data)
+        self._user_wrench[:] = 0.0
+        return self.set_pose(home_pose(self.params) if pose is None else pose)
+
+    def set_pose(self, pose: Pose) -> np.ndarray:
+        """Put the device at ``pose`` at rest: actuator angles from
+        :func:`mepam_env.kinematics.inverse_kinematics`, every passive joint in
+        closed form (:mod:`~mepam_env.sim.assembly`), hand at rest on the handle,
+        anchor on the hand; then ``mj_forward``. Returns the actuator angles (6,).
+
+        Raises:
+            UnreachablePoseError (ValueError): from the inverse kinematics.
+        """
+        q = inverse_kinematics(pose, self.params)
+        d = self.data
+        d.qvel[:] = 0.0
+        d.qacc[:] = 0.0
+        d.qacc_warmstart[:] = 0.0
+        d.act[:] = 0.0
+        d.ctrl[:] = 0.0
+        for i, lj in zip(LEGS, leg_joints(pose, q, self.params)):
+            for joint, attr in _JOINT_FIELDS.items():
+                d.qpos[self._leg_qadr[(i, joint)]] = getattr(lj, attr)
+        for n in ("hand_x", "hand_y", "hand_z"):
+            d.qpos[self._hand_qadr[n]] = 0.0
+        a = self._hand_qadr["hand_ball"]
+        d.qpos[a:a + 4] = (1.0, 0.0, 0.0, 0.0)
+        mujoco.mj_kinematics(self.model, d)
+        d.mocap_pos[self._anchor_mocap] = d.xpos[self._hand_body]
+        d.mocap_quat[self._anchor_mocap] = d.xquat[self._hand_body]
+        self._anchor_vel[:] = 0.0
+        mujoco.mj_forward(self.model, d)
+        self._update_hand_forces()
+        mujoco.mj_forward(self.model, d)
+        return q
+
+    def get_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Everything needed to restore the simulation: MuJoCo's integration state
+        (``mjSTATE_INTEGRATION``: time, qpos, qvel, act, ctrl, mocap, xfrc, ...), the
+        user wrench and the anchor velocity. Copies."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        buf = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, buf, spec)
+        return buf, self._user_wrench.copy(), self._anchor_vel.copy()
+
+    def set_state(self, state: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
+        """Restore a :meth:`get_state` snapshot (same model), then ``mj_forward``."""
+        buf, user_wrench, anchor_vel = state
+        mujoco.mj_setState(self.model, self.data, np.asarray(buf, dtype=float), mujoco.mjtState.mjSTATE_INTEGRATION)
+        self._user_wrench[:] = user_wrench
+        self._anchor_vel[:] = anchor_vel
+        mujoco.mj_forward(self.model, self.data)
+
+    def platform_pose(self) -> Pose:
+        """Pose of the simulated platform body (B_1 and ``[i j k]`` in F0)."""
+        return Pose(self.data.xpos[self._platform].copy(), self.data.xmat[self._platform].reshape(3, 3).copy())
+
+    def actuator_angles(self) -> np.ndarray:
+        """Motor angles ``[q1a, q1b, q2a, q2b, q3a, q3b]`` (rad): ``k_a theta_A``, ``k_b theta_s``."""
+        return self.data.actuator_length[self._act_ids].copy()
+
+    def actuator_velocities(self) -> np.ndarray:
+        """Motor angular velocities (rad/s), same order as :meth:`actuator_angles`."""
+        return self.data.actuator_velocity[self._act_ids].copy()
+
+    def leg_end_points(self) -> np.ndarray:
+        """Each leg's own B_i (rows, F0, m): the sleeve's origin ``A_i + l_i y_i`` on the link axis."""
+        return self.data.xpos[self._sleeve].copy()
+
+    def loop_closure_errors_m(self) -> np.ndarray:
+        """Distance (m) between each leg's B_i and the platform's vertex B_i, (3,)."""
+        return np.linalg.norm(self.data.xpos[self._sleeve] - self.data.site_xpos[self._vertex_sites], axis=1)
+
+    def loop_closure_error_m(self) -> float:
+        """Largest of :meth:`loop_closure_errors_m` (m)."""
+        return float(self.loop_closure_errors_m().max())
+
+    def belt_errors_rad(self) -> np.ndarray:
+        """Violation of each planetary belt, ``theta_A + phi_B - theta_s`` (rad), (3,)."""
+        return self.data.ten_length[self._belts].copy()
+
+    def handle_wrench(self) -> np.ndarray:
+        """``(f, m)`` the platform exerts on the hand through the grip (N, N m), in F0.
+
+        From the force and torque sensors of the ``handle`` site (which report
+        them in the site frame, i.e. the platform's axes, torque about the
+        centroid); minus this is the wrench the hand puts on the platform.
+        """
+        d, r = self.data, self.data.site_xmat[self.model.site("handle").id].reshape(3, 3)
+        f = d.sensordata[self._handle_force.adr[0]:self._handle_force.adr[0] + 3]
+        t = d.sensordata[self._handle_torque.adr[0]:self._handle_torque.adr[0] + 3]
+        return np.concatenate([r @ f, r @ t])
+
+    def hand_offset(self) -> np.ndarray:
+        """Hand displacement from the handle (m), in the platform frame: the grip spring's stretch."""
+        return np.array([self.data.qpos[self._hand_qadr[n]] for n in ("hand_x", "hand_y", "hand_z")])
+
+    def energy(self) -> float:
+        """Mechanical energy (J): MuJoCo's kinetic + gravity + spring potential, plus the
+        potential of the hand's weight support and of the arm spring (conservative
+        forces applied here); excludes the user wrench and motor work."""
+        d = self.data
+        e = float(d.energy[0] + d.energy[1])
+        h = self.hand
+        if h.support_weight:
+            e -= h.hand_mass_kg * self.params.gravity_m_s2 * float(d.xipos[self._hand_body][2])
+        if h.arm_stiffness_n_per_m > 0.0:
+            dp = d.mocap_pos[self._anchor_mocap] - d.xpos[self._hand_body]
+            e += 0.5 * h.arm_stiffness_n_per_m * float(dp @ dp)
+        return e
+
+    def warnings(self) -> dict[str, int]:
+        """MuJoCo warning counters that are non-zero (name -> count)."""
+        out = {}
+        for name, w in mujoco.mjtWarning.__members__.items():
+            if name == "mjNWARNING":
+                continue
+            n = int(self.data.warning[int(w)].number)
+            if n:
+                out[name] = n
+        return out
+
+    def static_torques(self) -> np.ndarray:
+        """Motor torques (6,) N m that hold the current configuration still.
+
+        Solves ``B tau + J_eq^T lambda = qfrc_bias - qfrc_passive - qfrc_applied - J^T xfrc``
+        on the device's dofs by least squares, for the motor torques ``tau`` and the
+        equality forces ``lambda``: gravity, springs and every applied wrench
+        (hand weight support, user wrench), with the hand taken as rigidly held
+        at its current offset (the quasi-static limit of the grip). Velocity
+        terms are included if the device moves. Uses ``mj_forward``; the state is
+        unchanged. Gravity compensation for scripted motions, and the static
+        ``tau = -J^T w`` check of the Jacobian.
+        """
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        self._update_hand_forces()
+        rhs = d.qfrc_bias - d.qfrc_passive - d.qfrc_applied
+        xf = np.zeros(m.nv)
+        for b in np.flatnonzero(np.any(d.xfrc_applied != 0.0, axis=1)):
+            mujoco.mj_applyFT(m, d, d.xfrc_applied[b, :3], d.xfrc_applied[b, 3:], d.xipos[b], int(b), xf)
+        rhs -= xf
+        moment = np.zeros((m.nu, m.nv))
+        mujoco.mju_sparse2dense(moment, d.actuator_moment, d.moment_rownnz, d.moment_rowadr, d.moment_colind)
+        eq_rows = np.flatnonzero(d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+        jeq = d.efc_J.reshape(-1, m.nv)[eq_rows]
+        a = np.hstack([moment[self._act_ids].T, jeq.T])[self._device_dofs]
+        x = np.linalg.lstsq(a, rhs[self._device_dofs], rcond=None)[0]
+        return x[:6]
+
+    # ---- driving -----------------------------------------------------------------
+    def step(self, torques, n: int = 1) -> None:
+        """Apply motor torques (6,) N m (clipped to +-motor_torque_limit_nm) and ``mj_step`` ``n`` times."""
+        tau = np.asarray(torques, dtype=float).reshape(6)
+        lim = self.params.motor_torque_limit_nm
+        self.data.ctrl[self._act_ids] = np.clip(tau, -lim, lim)
+        m, d = self.model, self.data
+        if not self.hand.uses_arm:  # applied wrench constant over the step: plain mj_step
+            self._update_hand_forces()
+            for _ in range(int(n)):
+                mujoco.mj_step(m, d)
+            return
+        for _ in range(int(n)):  # arm spring from this step's positions and velocities
+            mujoco.mj_step1(m, d)
+            self._update_hand_forces()
+            mujoco.mj_step2(m, d)
+
+    def pd_torques(self, q_ref, qd_ref, kp: float, kd: float) -> np.ndarray:
+        """``kp (q_ref - q) + kd (qd_ref - qd)`` (N m) on the motor angles: a servo for scripted motions."""
+        q, qd = self.actuator_angles(), self.actuator_velocities()
+        return kp * (np.asarray(q_ref) - q) + kd * (np.asarray(qd_ref) - qd)
+
+    def set_hand_wrench(self, force=(0.0, 0.0, 0.0), torque=(0.0, 0.0, 0.0)) -> None:
+        """External user wrench on the hand (N at its centre, N m), in F0; held until changed."""
+        self._user_wrench[:3] = np.asarray(force, dtype=float).reshape(3)
+        self._user_wrench[3:] = np.asarray(torque, dtype=float).reshape(3)
+        self._update_hand_forces()
+
+    def set_hand_anchor(self, position, rotation=None, velocity=None, angular_velocity=None) -> None:
+        """Move the mocap anchor the arm spring pulls the hand toward (F0; m, 3x3, m/s, rad/s).
+
+        Has an effect only when ``HandParams`` has non-zero ``arm_*`` gains.
+        """
+        self.data.mocap_pos[self._anchor_mocap] = np.asarray(position, dtype=float).reshape(3)
+        if rotation is not None:
+            q = np.empty(4)
+            mujoco.mju_mat2Quat(q, np.asarray(rotation, dtype=float).reshape(9))
+            self.data.mocap_quat[self._anchor_mocap] = q
+        self._anchor_vel[:3] = 0.0 if angular_velocity is None else np.asarray(angular_velocity, dtype=float)
+        self._anchor_vel[3:] = 0.0 if velocity is None else np.asarray(velocity, dtype=float)
+
+    def _update_hand_forces(self) -> None:
+        """xfrc_applied of the hand = user wrench + weight support + arm spring-damper.
+
+        The arm spring-damper is explicit: :meth:`step` evaluates it between
+        ``mj_step1`` (positions, velocities of this step) and ``mj_step2``.
+        """
+        d, h, b = self.data, self.hand, self._hand_body
+        w = self._user_wrench.copy()
+        if h.support_weight:
+            w[2] += h.hand_mass_kg * self.params.gravity_m_s2
+        if h.uses_arm:
+            vel = np.empty(6)  # (angular, linear) at the body origin, world frame
+            mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_BODY, b, vel, 0)
+            dp = d.mocap_pos[self._anchor_mocap] - d.xpos[b]
+            w[:3] += h.arm_stiffness_n_per_m * dp - h.arm_damping_ns_per_m * (vel[3:] - self._anchor_vel[3:])
+            qerr, qinv = np.empty(4), np.empty(4)
+            mujoco.mju_negQuat(qinv, d.xquat[b])
+            mujoco.mju_mulQuat(qerr, d.mocap_quat[self._anchor_mocap], qinv)
+            rotvec = np.empty(3)
+            mujoco.mju_quat2Vel(rotvec, qerr, 1.0)
+            w[3:] += h.arm_rot_stiffness_nm_per_rad * rotvec - h.arm_rot_damping_nms_per_rad * (
+                vel[:3] - self._anchor_vel[:3])
+        d.xfrc_applied[b] = w
+
+    # ---- rendering -----------------------------------------------------------------
+    def _renderer(self, width: int, height: int) -> mujoco.Renderer:
+        key = (int(width), int(height))
+        r = self._renderers.get(key)
+        if r is None:
+            vg = self.model.vis.global_
+            if key[0] > vg.offwidth or key[1] > vg.offheight:
+                raise ValueError(
+                    f"render size {key[0]}x{key[1]} exceeds the offscreen buffer {vg.offwidth}x{vg.offheight}"
+                )
+            r = mujoco.Renderer(self.model, height=key[1], width=key[0])
+            self._renderers[key] = r
+        return r
+
+    def _scene_option(self, show_hand: bool) -> mujoco.MjvOption:
+        opt = self._scene_options.get(show_hand)
+        if opt is None:
+            opt = mujoco.MjvOption()
+            opt.geomgroup[HAND_GEOM_GROUP] = 1 if show_hand else 0
+            self._scene_options[show_hand] = opt
+        return opt
+
+    def render(
+        self, camera: str = "overview", width: int = 640, height: int = 480, show_hand: bool = True
+    ) -> np.ndarray:
+        """uint8 (H, W, 3) image from a named model camera (``"overview"`` or ``"leg_camera"``)."""
+        r = self._renderer(width, height)
+        r.update_scene(self.data, camera=camera, scene_option=self._scene_option(show_hand))
+        return r.render()
+
+    def render_camera(self, width: int | None = None, height: int | None = None, show_hand: bool = False) -> np.ndarray:
+        """uint8 (H, W, 3) image of the leg camera (renderer cached per size).
+
+        At the camera's own size (default) the image follows its PinholeCamera
+        exactly; at another size it follows ``camera.scaled(width, height)``.
+        The hand is hidden unless ``show_hand`` (it would occlude the legs).
+        """
+        w = self.camera.width_px if width is None else int(width)
+        h = self.camera.height_px if height is None else int(height)
+        return self.render("leg_camera", w, h, show_hand)
+
+    def close(self) -> None:
+        """Free the renderers (OpenGL contexts)."""
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
+
+    def __enter__(self) -> "MEPaMSim":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
