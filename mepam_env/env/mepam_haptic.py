@@ -264,8 +264,9 @@ class MEPaMHapticEnv(gym.Env):
         self._steps += 1
         self._last_action[:] = a
         diverged = phys.diverged()
-        if diverged:  # report, and put the state back somewhere finite so nothing downstream sees NaN
-            self.sim.set_pose(src.pose() if src.ok else home_pose(self.params))
+        if diverged:  # report, and put the device back at a valid pose so nothing downstream sees NaN
+            phys.clear_warnings()
+            self.sim.set_pose(home_pose(self.params))
         truth = phys.true_pose()
         src.update(self._t, truth, phys.actuator_state()[0], self.sim)
         self._capture_image()

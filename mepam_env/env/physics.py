@@ -26,13 +26,25 @@ class DevicePhysics:
         self._handle_site = m.site("handle").id
         fs, ts = m.sensor("handle_force"), m.sensor("handle_torque")
         self._f_adr, self._t_adr = int(fs.adr[0]), int(ts.adr[0])
-        self._act = np.array([m.actuator(n).id for n in ACTUATOR_NAMES])
+        act = np.array([m.actuator(n).id for n in ACTUATOR_NAMES])
+        d = self.data
+        # cached views into MjData (its buffers never move); actuators are contiguous when built by build_spec
+        contiguous = np.array_equal(act, np.arange(act[0], act[0] + 6))
+        self._act = slice(int(act[0]), int(act[0]) + 6) if contiguous else act
+        self._q = d.actuator_length[self._act] if contiguous else None
+        self._qd = d.actuator_velocity[self._act] if contiguous else None
+        self._xpos, self._xmat = d.xpos[self._platform], d.xmat[self._platform].reshape(3, 3)
+        self._site_mat = d.site_xmat[self._handle_site].reshape(3, 3)
+        self._f = d.sensordata[self._f_adr:self._f_adr + 3]
+        self._t = d.sensordata[self._t_adr:self._t_adr + 3]
         self._vel = np.zeros(6)
         self.centroid_local = sim.params.centroid_local()
+        w = mujoco.mjtWarning
+        self._w_qacc, self._w_qvel, self._w_qpos = (d.warning[int(w.mjWARN_BADQACC)], d.warning[int(w.mjWARN_BADQVEL)],
+                                                    d.warning[int(w.mjWARN_BADQPOS)])
 
     def true_pose(self) -> Pose:
-        d = self.data
-        return Pose._trusted(d.xpos[self._platform].copy(), d.xmat[self._platform].reshape(3, 3).copy())
+        return Pose._trusted(self._xpos.copy(), self._xmat.copy())
 
     def centroid_twist(self, pose: Pose) -> np.ndarray:
         """True (v of the centroid, omega) of the platform in F0."""
@@ -43,21 +55,24 @@ class DevicePhysics:
 
     def felt_wrench(self) -> np.ndarray:
         """(f, m) the device exerts on the user's hand through the grip (N, N m), F0."""
-        d = self.data
-        r = d.site_xmat[self._handle_site].reshape(3, 3)
-        return np.concatenate([r @ d.sensordata[self._f_adr:self._f_adr + 3], r @ d.sensordata[self._t_adr:self._t_adr + 3]])
+        r = self._site_mat
+        return np.concatenate([r @ self._f, r @ self._t])
 
     def actuator_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Encoder angles and rates (6,) each (rad, rad/s)."""
+        if self._q is not None:
+            return self._q.copy(), self._qd.copy()
         d = self.data
         return d.actuator_length[self._act].copy(), d.actuator_velocity[self._act].copy()
 
     def diverged(self) -> bool:
-        """Non-finite state or MuJoCo's bad-qacc / instability warnings."""
-        d = self.data
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
-            return True
-        return int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number) > 0
+        """True when MuJoCo flagged a bad qpos, qvel or qacc since the last :meth:`clear_warnings`
+        (MuJoCo then resets the state itself, so nothing non-finite reaches the caller)."""
+        return (self._w_qacc.number + self._w_qvel.number + self._w_qpos.number) > 0
+
+    def clear_warnings(self) -> None:
+        for w in (self._w_qacc, self._w_qvel, self._w_qpos):
+            w.number = 0
 
     def gravity_model(self) -> GravityModel:
         """Exact gravity model of the compiled model: body masses and centres of mass."""

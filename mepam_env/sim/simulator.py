@@ -81,6 +81,12 @@ class MEPaMSim:
         self._device_dofs = np.setdiff1d(np.arange(m.nv), hand_dofs)  # rows of static_torques
         self._user_wrench = np.zeros(6)
         self._anchor_vel = np.zeros(6)
+        d = self.data
+        self._views = {
+            "xfrc": d.xfrc_applied[self._hand_body], "hand_pos": d.xpos[self._hand_body],
+            "hand_quat": d.xquat[self._hand_body], "anchor_pos": d.mocap_pos[self._anchor_mocap],
+            "anchor_quat": d.mocap_quat[self._anchor_mocap],
+        }
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         self._scene_options: dict[bool, mujoco.MjvOption] = {}
         self.set_pose(home_pose(self.params))
@@ -242,11 +248,10 @@ class MEPaMSim:
     # ---- driving -----------------------------------------------------------------
     def step(self, torques, n: int = 1) -> None:
         """Apply motor torques (6,) N m (clipped to +-motor_torque_limit_nm) and ``mj_step`` ``n`` times."""
-        tau = np.asarray(torques, dtype=float).reshape(6)
         lim = self.params.motor_torque_limit_nm
-        self.data.ctrl[self._act_ids] = np.clip(tau, -lim, lim)
+        self.data.ctrl[self._act_ids] = np.clip(np.asarray(torques, dtype=float).reshape(6), -lim, lim)
         m, d = self.model, self.data
-        if not self.hand.uses_arm:  # applied wrench constant over the step: plain mj_step
+        if not self._uses_arm:  # applied wrench constant over the step: plain mj_step
             self._update_hand_forces()
             for _ in range(int(n)):
                 mujoco.mj_step(m, d)
@@ -262,10 +267,10 @@ class MEPaMSim:
         return kp * (np.asarray(q_ref) - q) + kd * (np.asarray(qd_ref) - qd)
 
     def set_hand_wrench(self, force=(0.0, 0.0, 0.0), torque=(0.0, 0.0, 0.0)) -> None:
-        """External user wrench on the hand (N at its centre, N m), in F0; held until changed."""
-        self._user_wrench[:3] = np.asarray(force, dtype=float).reshape(3)
-        self._user_wrench[3:] = np.asarray(torque, dtype=float).reshape(3)
-        self._update_hand_forces()
+        """External user wrench on the hand (N at its centre, N m), in F0; held until changed
+        (applied from the next :meth:`step`)."""
+        self._user_wrench[:3] = force
+        self._user_wrench[3:] = torque
 
     def set_hand_anchor(self, position, rotation=None, velocity=None, angular_velocity=None) -> None:
         """Move the mocap anchor the arm spring pulls the hand toward (F0; m, 3x3, m/s, rad/s).
@@ -280,29 +285,41 @@ class MEPaMSim:
         self._anchor_vel[:3] = 0.0 if angular_velocity is None else np.asarray(angular_velocity, dtype=float)
         self._anchor_vel[3:] = 0.0 if velocity is None else np.asarray(velocity, dtype=float)
 
+    @property
+    def hand(self) -> HandParams:
+        """The hand's parameters; assigning a new HandParams updates the grip-independent
+        terms (arm impedance, weight support) used from the next step on."""
+        return self._hand
+
+    @hand.setter
+    def hand(self, h: HandParams) -> None:
+        self._hand = h
+        self._uses_arm = h.uses_arm
+        self._weight_n = h.hand_mass_kg * self.params.gravity_m_s2 if h.support_weight else 0.0
+        self._arm = (h.arm_stiffness_n_per_m, h.arm_damping_ns_per_m,
+                     h.arm_rot_stiffness_nm_per_rad, h.arm_rot_damping_nms_per_rad)
+        self._vel6, self._q4a, self._q4b, self._rv3 = np.empty(6), np.empty(4), np.empty(4), np.empty(3)
+
     def _update_hand_forces(self) -> None:
         """xfrc_applied of the hand = user wrench + weight support + arm spring-damper.
 
         The arm spring-damper is explicit: :meth:`step` evaluates it between
         ``mj_step1`` (positions, velocities of this step) and ``mj_step2``.
         """
-        d, h, b = self.data, self.hand, self._hand_body
-        w = self._user_wrench.copy()
-        if h.support_weight:
-            w[2] += h.hand_mass_kg * self.params.gravity_m_s2
-        if h.uses_arm:
-            vel = np.empty(6)  # (angular, linear) at the body origin, world frame
-            mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_BODY, b, vel, 0)
-            dp = d.mocap_pos[self._anchor_mocap] - d.xpos[b]
-            w[:3] += h.arm_stiffness_n_per_m * dp - h.arm_damping_ns_per_m * (vel[3:] - self._anchor_vel[3:])
-            qerr, qinv = np.empty(4), np.empty(4)
-            mujoco.mju_negQuat(qinv, d.xquat[b])
-            mujoco.mju_mulQuat(qerr, d.mocap_quat[self._anchor_mocap], qinv)
-            rotvec = np.empty(3)
-            mujoco.mju_quat2Vel(rotvec, qerr, 1.0)
-            w[3:] += h.arm_rot_stiffness_nm_per_rad * rotvec - h.arm_rot_damping_nms_per_rad * (
-                vel[:3] - self._anchor_vel[:3])
-        d.xfrc_applied[b] = w
+        v = self._views  # cached views into MjData (its buffers never move)
+        w = v["xfrc"]
+        w[:] = self._user_wrench
+        w[2] += self._weight_n
+        if self._uses_arm:
+            k, c, kr, cr = self._arm
+            vel = self._vel6  # (angular, linear) at the body origin, world frame
+            mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._hand_body, vel, 0)
+            av = self._anchor_vel
+            w[:3] += k * (v["anchor_pos"] - v["hand_pos"]) - c * (vel[3:] - av[3:])
+            mujoco.mju_negQuat(self._q4a, v["hand_quat"])
+            mujoco.mju_mulQuat(self._q4b, v["anchor_quat"], self._q4a)
+            mujoco.mju_quat2Vel(self._rv3, self._q4b, 1.0)
+            w[3:] += kr * self._rv3 - cr * (vel[:3] - av[:3])
 
     # ---- rendering -----------------------------------------------------------------
     def _renderer(self, width: int, height: int) -> mujoco.Renderer:

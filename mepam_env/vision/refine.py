@@ -31,9 +31,11 @@ import numpy as np
 
 from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose
+from . import _observation_kernels as OBK
 from . import _refine_kernels as RK
 from .camera import DEFAULT_CAMERA, PinholeCamera
 from .cylinder import edge_segments_px
+from .estimator import PoseEstimate
 from .noise import clip_segment_to_image, fit_line_tls
 
 _INF_COV = np.diag(np.full(6, np.inf))
@@ -47,6 +49,16 @@ def _camera_arrays(camera: PinholeCamera) -> tuple[np.ndarray, np.ndarray, np.nd
     kinv = np.array([[1 / k[0, 0], -k[0, 1] / (k[0, 0] * k[1, 1]), (k[0, 1] * k[1, 2] - k[0, 2] * k[1, 1])
                       / (k[0, 0] * k[1, 1])], [0.0, 1 / k[1, 1], -k[1, 2] / k[1, 1]], [0.0, 0.0, 1.0]])
     return kinv, np.ascontiguousarray(camera.rotation), np.ascontiguousarray(camera.position_m)
+
+
+_LAST_GEOMETRY: list = [None, None]
+
+
+def _geometry(params: MEPaMParams) -> np.ndarray:
+    """``params.geometry_vector()`` with a one-entry identity cache (hashing the dataclass costs ~4 us)."""
+    if _LAST_GEOMETRY[0] is not params:
+        _LAST_GEOMETRY[:] = [params, params.geometry_vector()]
+    return _LAST_GEOMETRY[1]
 
 
 # ---- edge points ---------------------------------------------------------------
@@ -116,7 +128,7 @@ class EdgeObservations:
     counts: np.ndarray
     kind: str
 
-    @property
+    @functools.cached_property
     def n_residuals(self) -> int:
         return int(self.counts.sum())
 
@@ -129,7 +141,7 @@ class EdgeObservations:
             raise ValueError(f"lines must have shape (3, 2, 3) (leg, edge, (a, b, c)), got {arr.shape}")
         w = np.empty((3, 2, 3, 3))
         counts = np.empty((3, 2), dtype=np.int64)
-        RK.lines_to_weights(arr, float(cam.width_px), float(cam.height_px), w, counts)
+        OBK.lines_to_weights(arr, float(cam.width_px), float(cam.height_px), w, counts)
         return cls(w, counts, "lines")
 
     @classmethod
@@ -145,7 +157,7 @@ class EdgeObservations:
                 x = np.ascontiguousarray(pts[i][e], dtype=np.float64).reshape(-1, 2)
                 if not np.all(np.isfinite(x)):
                     raise ValueError(f"points[{i}][{e}] must be finite pixel coordinates")
-                counts[i, e] = RK.compress_points(x, w[i, e])
+                counts[i, e] = OBK.compress_points(x, w[i, e])
         return cls(w, counts, "points")
 
     @classmethod
@@ -168,15 +180,21 @@ class EdgeObservations:
 
 
 def as_observations(observations, camera: PinholeCamera | None = None) -> EdgeObservations:
-    """EdgeObservations from EdgeObservations, EdgePoints, or lines (3, 2, 3)."""
+    """EdgeObservations from EdgeObservations, EdgePoints, lines (3, 2, 3) or points [leg][edge] (n, 2)."""
     if isinstance(observations, EdgeObservations):
         return observations
     if isinstance(observations, EdgePoints):
         return EdgeObservations.from_points(observations)
-    if isinstance(observations, np.ndarray) or isinstance(observations, (list, tuple)) and np.shape(
-            observations) == (3, 2, 3):
+    try:
+        shape = np.shape(observations)
+    except ValueError:  # ragged: points of unequal counts
+        shape = None
+    if shape == (3, 2, 3):
         return EdgeObservations.from_lines(observations, camera)
-    raise ValueError("observations must be EdgeObservations, EdgePoints or lines of shape (3, 2, 3)")
+    if shape is None or (len(shape) == 4 and shape[:2] == (3, 2) and shape[3] == 2):
+        return EdgeObservations.from_points(observations)
+    raise ValueError("observations must be EdgeObservations, EdgePoints, lines (3, 2, 3) or edge points "
+                     f"[leg][edge] (n, 2), got shape {shape}")
 
 
 def predicted_edge_lines(pose: Pose, camera: PinholeCamera | None = None,
@@ -186,7 +204,7 @@ def predicted_edge_lines(pose: Pose, camera: PinholeCamera | None = None,
     cam, p = camera or DEFAULT_CAMERA, params or DEFAULT_PARAMS
     kinv, rot_cw, t_cw = _camera_arrays(cam)
     lines, jac = np.empty((3, 2, 3)), np.empty((3, 2, 3, 6))
-    if not RK.edge_lines(pose.position, pose.rotation, p.geometry_vector(), kinv, rot_cw, t_cw, lines, jac, True):
+    if not RK.edge_lines(pose.position, pose.rotation, _geometry(p), kinv, rot_cw, t_cw, lines, jac, True):
         raise ValueError("camera centre inside a leg's cylinder: no silhouette edges")
     return lines, jac
 
@@ -224,7 +242,7 @@ def _run(pose: Pose, obs: EdgeObservations, cam: PinholeCamera, p: MEPaMParams, 
     kinv, rot_cw, t_cw = _camera_arrays(cam)
     pos, rot = np.empty(3), np.empty((3, 3))
     jtj, cov, info = np.empty((6, 6)), np.empty((6, 6)), np.empty(2)
-    status = RK.refine(obs.weights, pose.position, pose.rotation, p.geometry_vector(), kinv, rot_cw, t_cw,
+    status = RK.refine(obs.weights, pose.position, pose.rotation, _geometry(p), kinv, rot_cw, t_cw,
                        max_iterations, xtol, pos, rot, jtj, cov, info)
     return status, pos, rot, cov, info
 
@@ -236,7 +254,7 @@ def refine_pose(initial_pose: Pose, observations, camera: PinholeCamera | None =
 
     Args:
         observations: :class:`EdgeObservations`, :class:`EdgePoints` (ML for gaussian
-            edge-point noise) or observed lines (3, 2, 3).
+            edge-point noise), observed lines (3, 2, 3), or points ``[leg][edge]`` (n, 2).
         sigma_px: pixel noise for the covariance; None estimates it as
             ``sqrt(cost / (n_residuals - 6))``.
         xtol: convergence on the step ``|dp| / d3 + |w|``.
@@ -261,30 +279,25 @@ def refine_pose(initial_pose: Pose, observations, camera: PinholeCamera | None =
     pose = Pose._trusted(pos, rot)
     rms = math.sqrt(cost / n) if n > 0 else 0.0
     sigma = float(sigma_px) if sigma_px is not None else (math.sqrt(cost / (n - 6)) if n > 6 else math.inf)
-    observable = status != RK.SINGULAR and n > 6 and math.isfinite(sigma)
-    if not observable:
+    if status == RK.SINGULAR or n <= 6 or not math.isfinite(sigma):
         return RefinedEstimate(pose, _INF_COV, rms, int(info[0]), False, False,
                                RK.STATUS_TEXT[RK.SINGULAR], sigma)
-    cov = sigma * sigma * 0.5 * (cov + cov.T)
+    cov *= sigma * sigma
     return RefinedEstimate(pose, cov, rms, int(info[0]), status == RK.OK, True, RK.STATUS_TEXT[status], sigma)
 
 
-def refine_closed_form(est, lines, camera: PinholeCamera, params: MEPaMParams):
+def refine_closed_form(est, lines: np.ndarray, camera: PinholeCamera, params: MEPaMParams):
     """``estimate_pose_from_lines(..., method="refined")``: the closed-form PoseEstimate ``est``
-    refined on its own lines; A_i and the axes' Plücker coordinates follow the refined pose."""
-    from .estimator import PoseEstimate
-
+    refined on its own lines (line-to-line residuals); A_i and the axes' Plücker
+    coordinates follow the refined pose. The closed form is kept if the refinement fails."""
     if not est.ok:
         return est
     kinv, rot_cw, t_cw = _camera_arrays(camera)
-    w = np.empty((3, 2, 3, 3))
-    counts = np.empty((3, 2), dtype=np.int64)
-    RK.lines_to_weights(lines, float(camera.width_px), float(camera.height_px), w, counts)
-    status, pos, rot, _, info = _run(est.pose, EdgeObservations(w, counts, "lines"), camera, params, 50, 1e-10)
-    if status in (RK.NO_EDGES, RK.SINGULAR):
+    pos, rot, a, pl = np.empty(3), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 7))
+    status = RK.refine_lines(lines, float(camera.width_px), float(camera.height_px), est.pose.position,
+                             est.pose.rotation, _geometry(params), kinv, rot_cw, t_cw, pos, rot, a, pl)
+    if status == RK.NO_EDGES or status == RK.SINGULAR:
         return PoseEstimate(est.pose, est.points, est.plucker, True, "ok (closed form; refinement failed: "
                             + RK.STATUS_TEXT[status] + ")", est.n_modes, est.mode)
-    a, pl = np.empty((3, 3)), np.empty((3, 7))
-    RK.pose_axes(pos, rot, params.geometry_vector(), rot_cw, t_cw, a, pl)
     reason = "ok" if status == RK.OK else "ok (refinement " + RK.STATUS_TEXT[status] + ")"
     return PoseEstimate(Pose._trusted(pos, rot), a, pl, True, reason, est.n_modes, est.mode)

@@ -1,0 +1,121 @@
+"""Compiled (numba) kernels that turn observations into the refinement's weights (``refine.py``).
+
+Weights W (3, 3) of one edge: the residuals of a predicted line l (a^2 + b^2 = 1) are
+``W @ l`` (px), so ``|W l|^2`` is the edge's cost.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..kinematics import _kernels as KK
+from ._la_kernels import cross as _cross
+
+
+@njit(cache=True)
+def compress_points(pts, w_out):
+    """Weights W (3, 3) of n edge points (n, 2): ``|W l|^2 = sum_k (l . [x_k, 1])^2``.
+
+    Rows: ``sqrt(n) [mean, 1]`` and the centred scatter's principal axes
+    ``sqrt(lambda_j) [e_j, 0]``, summed point by point (no cancellation). Returns n.
+    """
+    n = pts.shape[0]
+    w_out[:, :] = 0.0
+    if n == 0:
+        return 0
+    mu = 0.0
+    mv = 0.0
+    for k in range(n):
+        mu += pts[k, 0]
+        mv += pts[k, 1]
+    mu /= n
+    mv /= n
+    c00 = 0.0
+    c01 = 0.0
+    c11 = 0.0
+    for k in range(n):
+        du, dv = pts[k, 0] - mu, pts[k, 1] - mv
+        c00 += du * du
+        c01 += du * dv
+        c11 += dv * dv
+    ang = 0.5 * math.atan2(2.0 * c01, c00 - c11)
+    e0, e1 = math.cos(ang), math.sin(ang)
+    l1 = 0.0
+    l2 = 0.0
+    for k in range(n):
+        du, dv = pts[k, 0] - mu, pts[k, 1] - mv
+        l1 += (e0 * du + e1 * dv) ** 2
+        l2 += (-e1 * du + e0 * dv) ** 2
+    sn = math.sqrt(n)
+    w_out[0, 0], w_out[0, 1], w_out[0, 2] = sn * mu, sn * mv, sn
+    s1, s2 = math.sqrt(l1), math.sqrt(l2)
+    w_out[1, 0], w_out[1, 1] = s1 * e0, s1 * e1
+    w_out[2, 0], w_out[2, 1] = -s2 * e1, s2 * e0
+    return n
+
+
+@njit(cache=True)
+def lines_to_weights(lines, width, height, w_out, counts_out):
+    """Weights of observed lines (3, 2, 3), any sign and scale: the two points where each
+    line crosses the image border (or, for a line missing the image, the points half a
+    diagonal either side of its foot from the image centre). Unusable lines get zeros."""
+    cu, cv = 0.5 * width, 0.5 * height
+    half_diag = 0.5 * math.hypot(width, height)
+    for i in range(3):
+        for e in range(2):
+            w_out[i, e, :, :] = 0.0
+            counts_out[i, e] = 0
+            a, b, c = lines[i, e, 0], lines[i, e, 1], lines[i, e, 2]
+            nab = math.hypot(a, b)
+            if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)) or not nab > 1e-12 * (
+                    nab + abs(c) / half_diag):
+                continue
+            a, b, c = a / nab, b / nab, c / nab
+            d = a * cu + b * cv + c
+            x0, y0 = cu - d * a, cv - d * b  # foot of the image centre
+            du, dv = -b, a
+            t0, t1 = -4.0 * half_diag, 4.0 * half_diag  # Liang-Barsky on x0 + t (du, dv)
+            for pk, qk in ((-du, x0), (du, width - x0), (-dv, y0), (dv, height - y0)):
+                if pk == 0.0:
+                    if qk < 0.0:
+                        t0, t1 = 1.0, -1.0
+                    continue
+                t = qk / pk
+                if pk < 0.0:
+                    t0 = max(t0, t)
+                else:
+                    t1 = min(t1, t)
+            if not t1 > t0:
+                t0, t1 = -half_diag, half_diag
+            w_out[i, e, 0, 0], w_out[i, e, 0, 1], w_out[i, e, 0, 2] = x0 + t0 * du, y0 + t0 * dv, 1.0
+            w_out[i, e, 1, 0], w_out[i, e, 1, 1], w_out[i, e, 1, 2] = x0 + t1 * du, y0 + t1 * dv, 1.0
+            counts_out[i, e] = 2
+
+
+@njit(cache=True)
+def pose_axes(pos, rot, g, rot_cw, t_cw, a_out, pl_out):
+    """A_i (F0) and the axes' camera-frame Plücker coordinates (u, h_hat, h) of a pose."""
+    r = g[0]
+    b = np.empty((3, 3))
+    KK.platform_vertices(pos, rot, g, b)
+    u = np.empty(3)
+    pc = np.empty(3)
+    m = np.empty(3)
+    for i in range(3):
+        ca, sa = KK._COS_A[i], KK._SIN_A[i]
+        li = r - (ca * b[i, 0] + sa * b[i, 1])
+        a_out[i, 0], a_out[i, 1], a_out[i, 2] = b[i, 0] + li * ca, b[i, 1] + li * sa, b[i, 2]
+        for k in range(3):
+            u[k] = -(rot_cw[0, k] * ca + rot_cw[1, k] * sa)
+            pc[k] = 0.0
+            for j in range(3):
+                pc[k] += rot_cw[j, k] * (a_out[i, j] - t_cw[j])
+        _cross(pc, u, m)
+        h = math.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2])
+        for k in range(3):
+            pl_out[i, k] = u[k]
+            pl_out[i, 3 + k] = m[k] / h
+        pl_out[i, 6] = h
