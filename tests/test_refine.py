@@ -59,7 +59,8 @@ def test_edge_jacobian_matches_central_differences(poses):
         for k in range(6):
             d = np.zeros(6)
             d[k] = h
-            fd[..., k] = (predicted_edge_lines(perturb(pose, d))[0] - predicted_edge_lines(perturb(pose, -d))[0]) / (2 * h)
+            plus, minus = predicted_edge_lines(perturb(pose, d))[0], predicted_edge_lines(perturb(pose, -d))[0]
+            fd[..., k] = (plus - minus) / (2 * h)
         assert np.abs(fd - jac).max() <= 1e-8 * np.abs(jac).max()
         # the solver's normal matrix is (W dl/dtheta)^T (W dl/dtheta) with the same derivative
         obs = EdgeObservations.noise_free(pose)

@@ -16,6 +16,12 @@ import sys
 MODES: dict[str, tuple[str, str]] = {
     # name: (module, one-line help)
     "pose": ("agents.benchmark.pose", "paper section IV reproduction (Figs 10-15) and pose-estimator speed"),
+    "estimator": ("agents.benchmark.estimator",
+                  "refined (ML) estimator vs closed form vs CRLB, observability maps, pose filter"),
+    "env": ("agents.benchmark.env_speed", "steps/s vs Reacher-v5, real-time factors, random-action robustness sweep"),
+    "wall": ("agents.benchmark.wall", "wall rendering: static force accuracy per pose source, 5 kN/m step response"),
+    "controllers": ("agents.benchmark.controllers",
+                    "pose source x controller x held-out profile/task grid: transparency, passivity, speed"),
 }
 """Registered modes: name -> (module path, help text)."""
 

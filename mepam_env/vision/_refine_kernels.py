@@ -141,7 +141,9 @@ def _match(w, lines, perm):
         for sw in range(2):
             for e in range(2):
                 for a in range(3):
-                    v = w[i, e, a, 0] * lines[i, e ^ sw, 0] + w[i, e, a, 1] * lines[i, e ^ sw, 1] + w[i, e, a, 2] * lines[i, e ^ sw, 2]
+                    pe = e ^ sw
+                    v = (w[i, e, a, 0] * lines[i, pe, 0] + w[i, e, a, 1] * lines[i, pe, 1]
+                         + w[i, e, a, 2] * lines[i, pe, 2])
                     c[sw] += v * v
         perm[i] = 1 if c[1] < c[0] else 0
 

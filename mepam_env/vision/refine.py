@@ -34,9 +34,8 @@ from ..pose import Pose
 from . import _observation_kernels as OBK
 from . import _refine_kernels as RK
 from .camera import DEFAULT_CAMERA, PinholeCamera
-from .cylinder import edge_segments_px
 from .estimator import PoseEstimate
-from .noise import clip_segment_to_image, fit_line_tls
+from .edge_points import EdgePoints, gaussian_edge_points, visible_segments  # noqa: F401 (re-exported)
 
 _INF_COV = np.diag(np.full(6, np.inf))
 _INF_COV.setflags(write=False)
@@ -61,60 +60,6 @@ def _geometry(params: MEPaMParams) -> np.ndarray:
     return _LAST_GEOMETRY[1]
 
 
-# ---- edge points ---------------------------------------------------------------
-
-
-def visible_segments(pose: Pose, camera: PinholeCamera | None = None, params: MEPaMParams | None = None):
-    """Per edge ``[leg][edge]``: ``(q0, q1, n)``, the generator segment clipped to the image
-    and its number of sample points (one per whole pixel of length), or None when fewer
-    than 2 (the sampling of ``vision.noise.apply_gaussian_noise``)."""
-    cam = camera or DEFAULT_CAMERA
-    segs = edge_segments_px(pose, cam, params)
-    out = []
-    for leg in segs:
-        row = []
-        for p0, p1 in leg:
-            clipped = clip_segment_to_image(p0, p1, cam.width_px, cam.height_px)
-            n = 0 if clipped is None else int(math.floor(np.linalg.norm(clipped[1] - clipped[0])))
-            row.append((clipped[0], clipped[1], n) if n >= 2 else None)
-        out.append(tuple(row))
-    return tuple(out)
-
-
-@dataclass(frozen=True, eq=False)
-class EdgePoints:
-    """Noisy edge points ``points[leg][edge]`` (n, 2) px (empty when unseen) and their
-    total-least-squares lines (3, 2, 3) (zeros when unseen), as the closed form sees them."""
-
-    points: tuple
-    lines: np.ndarray
-
-
-def gaussian_edge_points(pose: Pose, camera: PinholeCamera | None = None, params: MEPaMParams | None = None,
-                         sigma_px: float = 1.0, rng: np.random.Generator | None = None) -> EdgePoints:
-    """The gaussian noise model's edge points: same sampling and same draws from ``rng`` as
-    ``leg_edge_lines(pose, noise=("gaussian", sigma_px), rng=rng)``, whose lines are ``.lines``."""
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError("rng must be a numpy.random.Generator")
-    if not (isinstance(sigma_px, (int, float)) and math.isfinite(sigma_px) and sigma_px >= 0.0):
-        raise ValueError(f"sigma_px must be a finite number >= 0, got {sigma_px!r}")
-    lines = np.zeros((3, 2, 3))
-    pts = []
-    for i, leg in enumerate(visible_segments(pose, camera, params)):
-        row = []
-        for e, seg in enumerate(leg):
-            if seg is None:
-                row.append(np.zeros((0, 2)))
-                continue
-            q0, q1, n = seg
-            t = (np.arange(n) + 0.5) / n
-            x = q0 + t[:, None] * (q1 - q0) + rng.normal(0.0, sigma_px, (n, 2))
-            lines[i, e] = fit_line_tls(x)
-            row.append(x)
-        pts.append(tuple(row))
-    return EdgePoints(tuple(pts), lines)
-
-
 # ---- observations --------------------------------------------------------------
 
 
@@ -127,6 +72,18 @@ class EdgeObservations:
     weights: np.ndarray
     counts: np.ndarray
     kind: str
+
+    def __post_init__(self) -> None:
+        w = np.ascontiguousarray(self.weights, dtype=np.float64)
+        c = np.ascontiguousarray(self.counts, dtype=np.int64)
+        if w.shape != (3, 2, 3, 3) or not np.all(np.isfinite(w)):
+            raise ValueError(f"EdgeObservations.weights must be a finite (3, 2, 3, 3) array, got shape {w.shape}")
+        if c.shape != (3, 2) or np.any(c < 0):
+            raise ValueError("EdgeObservations.counts must be (3, 2) residual counts >= 0")
+        if self.kind not in ("points", "lines"):
+            raise ValueError(f'EdgeObservations.kind must be "points" or "lines", got {self.kind!r}')
+        object.__setattr__(self, "weights", w)
+        object.__setattr__(self, "counts", c)
 
     @functools.cached_property
     def n_residuals(self) -> int:
@@ -294,8 +251,9 @@ def refine_closed_form(est, lines: np.ndarray, camera: PinholeCamera, params: ME
         return est
     kinv, rot_cw, t_cw = _camera_arrays(camera)
     pos, rot, a, pl = np.empty(3), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 7))
-    status = RK.refine_lines(lines, float(camera.width_px), float(camera.height_px), est.pose.position,
-                             est.pose.rotation, _geometry(params), kinv, rot_cw, t_cw, pos, rot, a, pl)
+    status = RK.refine_lines(np.ascontiguousarray(lines), float(camera.width_px), float(camera.height_px),
+                             est.pose.position, est.pose.rotation, _geometry(params), kinv, rot_cw, t_cw,
+                             pos, rot, a, pl)
     if status == RK.NO_EDGES or status == RK.SINGULAR:
         return PoseEstimate(est.pose, est.points, est.plucker, True, "ok (closed form; refinement failed: "
                             + RK.STATUS_TEXT[status] + ")", est.n_modes, est.mode)
