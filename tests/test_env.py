@@ -133,3 +133,23 @@ def test_bad_arguments_raise_naming_them():
                      (dict(episode_length_s=0.0), "episode_length_s"), (dict(image_size=(3, 3)), "image_size")):
         with pytest.raises(ValueError, match=name):
             MEPaMHapticEnv(**kw)
+
+
+def _estimation_rms(pose_source, seed=0, steps=1500):
+    env = MEPaMHapticEnv(pose_source=pose_source, profile="follow_path", task="spring")
+    env.reset(seed=seed)
+    err = []
+    for _ in range(steps):
+        *_, info = env.step(np.zeros(6, np.float32))
+        err.append(info["estimation_error_m"])
+    return float(np.sqrt(np.mean(np.square(err))))
+
+
+def test_filtered_and_fused_sources_beat_raw_vision():
+    raw = _estimation_rms("vision")
+    filtered = _estimation_rms("vision_filtered")
+    fused = _estimation_rms("vision_fused")
+    assert filtered < 0.95 * raw, (filtered, raw)
+    # fusing the encoders (1e-4 rad) makes the estimate about as good as forward kinematics:
+    # |J| ~ 0.3 m/rad, so ~3e-5 m per axis at worst
+    assert fused < 1e-4 < raw, (fused, raw)

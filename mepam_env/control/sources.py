@@ -6,14 +6,19 @@ delay. Frame k is captured at the first control step at or after ``k / rate_hz``
 (from the true state then), becomes available ``latency_s`` later, and the last
 available estimate is held in between. Mode selection tracks the held estimate.
 
-==============  =============================================================
-name            X_hat
-==============  =============================================================
-``oracle``      ground truth, every control step
-``encoder``     forward kinematics of the encoder angles, every control step
-``vision``      analytic edge lines + noise model -> closed-form estimator
-``vision_image``  rendered leg-camera frames -> ``extract_leg_lines`` -> estimator
-==============  =============================================================
+===================  ========================================================
+name                 X_hat
+===================  ========================================================
+``oracle``           ground truth, every control step
+``encoder``          forward kinematics of the encoder angles, every control step
+``vision``           analytic edge lines + noise model -> closed-form estimator
+``vision_image``     rendered leg-camera frames -> ``extract_leg_lines`` -> estimator
+``vision_filtered``  ``vision`` through a constant-velocity Kalman filter
+                     (``vision.PoseFilter``) run at the control rate; each frame
+                     is advanced by the camera latency with the filter's twist
+``vision_fused``     ``vision_filtered`` that also fuses the encoders' forward
+                     kinematics every control step
+===================  ========================================================
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ from ..vision.camera import PinholeCamera
 from ..vision.estimator import estimate_pose_from_lines, leg_edge_lines
 from ..vision.noise import parse_noise
 
-POSE_SOURCES = ("oracle", "encoder", "vision", "vision_image")
+POSE_SOURCES = ("oracle", "encoder", "vision", "vision_image", "vision_filtered", "vision_fused")
 
 
 class PoseSource:
@@ -201,6 +206,68 @@ class VisionImagePose(CameraPose):
         return self._estimate(ext.lines, self.image_camera)
 
 
+def measurement_std(noise) -> tuple[float, float]:
+    """Per-axis (position m, orientation rad) std of closed-form estimates under a noise model
+    (from ``python -m agents.benchmark pose``/``estimator``: RMS errors / sqrt(3))."""
+    kind, sigma = parse_noise(noise)
+    if kind == "none":
+        return 1e-6, 1e-5
+    if kind == "paper":
+        return 4e-4, 8e-3
+    return max(sigma, 0.01) * 8e-5, max(sigma, 0.01) * 1.6e-3
+
+
+class FilteredPose(PoseSource):
+    """A camera source smoothed (and optionally fused with the encoders) by ``vision.PoseFilter``."""
+
+    def __init__(self, camera_source: CameraPose, fuse_encoders: bool = False, encoder_sigma_rad: float = 1e-4,
+                 measurement_std_m_rad: tuple[float, float] = (4e-4, 8e-3)) -> None:
+        from ..vision.filtering import PoseFilter
+
+        super().__init__(camera_source.params, camera_source.camera)
+        self.inner = camera_source
+        self.fuse = fuse_encoders
+        self.encoder_sigma_rad = encoder_sigma_rad
+        std_p, std_r = measurement_std_m_rad
+        self.filter = PoseFilter(accel_psd=1e-2, angular_accel_psd=1.0, measurement_std=(std_p, std_r))
+        self.name = "vision_fused" if fuse_encoders else "vision_filtered"
+
+    def reset(self, truth, q, t_s, rng, sim=None):
+        super().reset(truth, q, t_s, rng, sim)
+        self.inner.reset(truth, q, t_s, rng, sim)
+        self.filter.reset(truth)
+        self._t = t_s
+        self._last_frame = self.inner._frame_t
+
+    def update(self, t_s, truth, q, sim=None):
+        from ..vision.filtering import encoder_measurement, exp_rotation
+
+        f = self.filter
+        f.predict(t_s - self._t)
+        self._t = t_s
+        inner = self.inner
+        inner.update(t_s, truth, q, sim)
+        if inner._frame_t != self._last_frame:  # a new frame arrived: advance it by its age
+            self._last_frame = inner._frame_t
+            age = inner.age_s
+            tw = f.twist
+            meas = Pose._trusted(inner.vertices[0] + tw[:3] * age, exp_rotation(tw[3:] * age) @ inner.rotation)
+            f.update(meas)
+        ok = inner.ok
+        if self.fuse:
+            try:
+                enc, cov = encoder_measurement(q, self.params, self.encoder_sigma_rad, near=f.pose)
+                f.update(enc, cov + 1e-18 * np.eye(6))
+                ok = True
+            except ValueError:
+                pass
+        pose = f.pose
+        self._hold(pose.vertices(self.params), pose.rotation)
+        self.lines = inner.lines
+        self.age_s = inner.age_s
+        self._status(ok, t_s)
+
+
 def make_pose_source(
     name: str,
     params: MEPaMParams,
@@ -219,4 +286,7 @@ def make_pose_source(
         return VisionPose(params, camera, camera_hz, camera_latency_s, noise)
     if name == "vision_image":
         return VisionImagePose(params, camera, camera_hz, camera_latency_s, image_size)
+    if name in ("vision_filtered", "vision_fused"):
+        inner = VisionPose(params, camera, camera_hz, camera_latency_s, noise)
+        return FilteredPose(inner, fuse_encoders=name == "vision_fused", measurement_std_m_rad=measurement_std(noise))
     raise ValueError(f"pose_source must be one of {POSE_SOURCES}, got {name!r}")
