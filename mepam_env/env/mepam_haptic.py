@@ -93,7 +93,7 @@ class MEPaMHapticEnv(gym.Env):
     |---|---|---|
     | ``obs_mode`` | ``"plucker"`` | ``"plucker"``, ``"image"``, ``"state"`` |
     | ``action_mode`` | ``"residual"`` | ``"residual"``, ``"wrench"``, ``"torque"`` |
-    | ``pose_source`` | ``"vision"`` | ``"vision"``, ``"vision_image"``, ``"encoder"``, ``"oracle"`` |
+    | ``pose_source`` | ``"vision"`` | ``"vision"``, ``"vision_image"``, ``"vision_filtered"``, ``"vision_fused"``, ``"encoder"``, ``"oracle"`` (:mod:`mepam_env.control.sources`) |
     | ``noise`` | ``"paper"`` | noise model of ``vision``: ``"none"``, ``"paper"``, ``("gaussian", sigma_px)`` |
     | ``task`` | ``"wall"`` | virtual environment: name, ``VirtualEnv`` or a sequence (one per episode) |
     | ``profile`` | training mix | user profile: name, ``Profile`` or a sequence (one per episode) |

@@ -15,7 +15,8 @@ The band of leg i is ``s_lo < s < s_hi``: *edge 0 is the one at s_lo and
 edge 1 the one at s_hi* (this is the order of ``leg_edge_lines``; both lines
 are oriented with the leg on their negative side).
 
-Detection: Sobel gradients of the channel-minimum image; the pixels whose
+Detection: Sobel gradients of the channel-minimum image (read every
+``stride`` px: a 2048 x 1536 image is searched at 683 x 512); the pixels whose
 gradient is strong and perpendicular to d_i vote, with their signed gradient
 along e, into a histogram over s (1 px bins): rising (dark to bright along e)
 votes mark s_lo candidates, falling ones s_hi. The band is the (s_lo, s_hi) pair
@@ -111,14 +112,22 @@ def band_width_bounds_px(camera: PinholeCamera, params: MEPaMParams, n_poses: in
 
 
 class GradientVotes:
-    """Strong-gradient pixels of a channel-minimum image (computed once, shared by the legs)."""
+    """Strong-gradient pixels of the channel-minimum image, read every ``stride`` px
+    (computed once per image, shared by the legs). ``points`` are in full-image px."""
 
-    def __init__(self, gray: np.ndarray, threshold: float) -> None:
+    def __init__(self, image3: np.ndarray, threshold: float, stride: int) -> None:
+        from ._edge_kernels import gray_strided
+
+        h, w = image3.shape[0] // stride, image3.shape[1] // stride
+        offset = stride // 2
+        gray = np.empty((h, w), dtype=np.uint8)
+        gray_strided(image3, stride, offset, gray)
         gx = cv2.Sobel(gray, cv2.CV_32F, 1, 0, ksize=3)
         gy = cv2.Sobel(gray, cv2.CV_32F, 0, 1, ksize=3)
         mag = cv2.magnitude(gx, gy)
         ys, xs = np.nonzero(mag >= threshold * SOBEL_STEP)
-        self.points = np.column_stack([xs + 0.5, ys + 0.5])
+        self.stride = stride
+        self.points = np.column_stack([xs * stride + offset + 0.5, ys * stride + offset + 0.5])
         self.grad = np.column_stack([gx[ys, xs], gy[ys, xs]]).astype(np.float64)
         self.mag = mag[ys, xs].astype(np.float64)
 
@@ -132,10 +141,10 @@ def _peaks(hist: np.ndarray, min_mass: float, n_max: int) -> np.ndarray:
     return idx[np.argsort(-sm[idx])][:n_max], sm
 
 
-def _centroid(hist: np.ndarray, k: int, s0: float) -> float:
+def _centroid(hist: np.ndarray, k: int, s0: float, bin_px: float) -> float:
     lo, hi = max(k - 2, 0), min(k + 3, len(hist))
     w = hist[lo:hi]
-    return s0 + float(((np.arange(lo, hi) + 0.5) * w).sum() / w.sum())
+    return s0 + bin_px * float(((np.arange(lo, hi) + 0.5) * w).sum() / w.sum())
 
 
 def detect_band(votes: GradientVotes, v: np.ndarray, camera: PinholeCamera, width_px, settings):
@@ -154,15 +163,17 @@ def detect_band(votes: GradientVotes, v: np.ndarray, camera: PinholeCamera, widt
     if not use.any():
         return None, "no edge with the leg's direction"
     s = np.einsum("ij,ij->i", e[use], votes.points[use] - c0)
-    w = g_across[use] / SOBEL_STEP
-    s0 = math.floor(float(s.min())) - 2.0
-    idx = (s - s0).astype(np.int64)
+    bin_px = float(votes.stride)  # 1 bin per sampled pixel; a vote ~ bin_px px of edge length
+    w = g_across[use] * (bin_px / SOBEL_STEP)
+    s0 = math.floor(float(s.min())) - 2.0 * bin_px
+    idx = ((s - s0) / bin_px).astype(np.int64)
     n_bins = int(idx.max()) + 3
     rise = np.bincount(idx, weights=np.maximum(w, 0.0), minlength=n_bins)
     fall = np.bincount(idx, weights=np.maximum(-w, 0.0), minlength=n_bins)
     p_lo, sm_r = _peaks(rise, settings.min_vote_px, settings.max_peaks)
     p_hi, sm_f = _peaks(fall, settings.min_vote_px, settings.max_peaks)
-    w_min, w_max = width_px[0] * (1.0 - settings.width_slack), width_px[1] * (1.0 + settings.width_slack)
+    w_min = width_px[0] * (1.0 - settings.width_slack) / bin_px
+    w_max = width_px[1] * (1.0 + settings.width_slack) / bin_px
     pairs = [(min(sm_r[a], sm_f[b]), a, b) for a in p_lo for b in p_hi if w_min <= b - a <= w_max]
     if not pairs:
         return None, "no bright band of the leg's width and direction"
@@ -173,4 +184,4 @@ def detect_band(votes: GradientVotes, v: np.ndarray, camera: PinholeCamera, widt
             break
         if abs(a2 - a) > 3 and abs(b2 - b) > 3:
             return None, f"ambiguous: two bands (votes {best:.0f} and {score:.0f} px)"
-    return (_centroid(rise, a, s0), _centroid(fall, b, s0)), "ok"
+    return (_centroid(rise, a, s0, bin_px), _centroid(fall, b, s0, bin_px)), "ok"
