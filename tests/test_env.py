@@ -153,3 +153,35 @@ def test_filtered_and_fused_sources_beat_raw_vision():
     # fusing the encoders (1e-4 rad) makes the estimate about as good as forward kinematics:
     # |J| ~ 0.3 m/rad, so ~3e-5 m per axis at worst
     assert fused < 1e-4 < raw, (fused, raw)
+
+
+def test_compiled_bookkeeping_matches_the_layout_and_reference_functions():
+    from mepam_env.env._kernels import fill_plucker_obs
+    from mepam_env.env.observations import PLUCKER_HIGH, PLUCKER_LOW, PLUCKER_SIZE, PLUCKER_SLICES as S
+
+    rng = np.random.default_rng(0)
+    fields = dict(plucker=rng.uniform(0, 1, (3, 7)), q=rng.normal(size=6), qd=rng.normal(size=6),
+                  b=rng.normal(size=(3, 3)) * 0.1, rot=np.linalg.qr(rng.normal(size=(3, 3)))[0],
+                  tw=rng.normal(size=6), wd=rng.normal(size=6), a=rng.uniform(-1, 1, 6))
+    o = np.zeros(PLUCKER_SIZE, np.float32)
+    fill_plucker_obs(o, fields["plucker"], fields["q"], fields["qd"], fields["b"], fields["rot"], fields["tw"],
+                     fields["wd"], fields["a"], True, 0.25, PLUCKER_LOW, PLUCKER_HIGH)
+    f32 = lambda x: np.asarray(x, np.float32).reshape(-1)  # noqa: E731
+    np.testing.assert_array_equal(o[S["plucker"]], f32(fields["plucker"]))
+    np.testing.assert_array_equal(o[S["q"]], f32(fields["q"]))
+    np.testing.assert_array_equal(o[S["qd"]], f32(fields["qd"]))
+    np.testing.assert_array_equal(o[S["position_hat"]], f32(fields["b"][0]))
+    np.testing.assert_array_equal(o[S["rotation_hat"]], f32(fields["rot"][:, :2].T))
+    np.testing.assert_array_equal(o[S["twist_hat"]], f32(fields["tw"]))
+    np.testing.assert_array_equal(o[S["wrench_desired"]], f32(fields["wd"]))
+    np.testing.assert_array_equal(o[S["last_action"]], f32(fields["a"]))
+    assert o[S["estimate_ok"]][0] == 1.0 and o[S["estimate_age"]][0] == np.float32(0.25)
+
+    env = MEPaMHapticEnv(pose_source="vision", noise=("gaussian", 1.0))
+    env.reset(seed=2)
+    for _ in range(30):
+        *_, info = env.step(np.full(6, 0.5, np.float32))
+    truth, est = info["pose_true"], info["pose_estimate"]
+    ep, er = truth.error_to(est)
+    assert abs(info["estimation_error_m"] - ep) < 1e-15 and abs(info["estimation_error_rad"] - er) < 1e-12
+    np.testing.assert_allclose(info["wrench_felt"], env.physics.felt_wrench(), atol=1e-12)

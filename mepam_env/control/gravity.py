@@ -53,14 +53,15 @@ class GravityModel:
         end = p.link_mass_kg + p.sleeve_mass_kg + p.platform_mass_kg / 3.0
         return cls.from_masses(p, p.arm_a_mass_kg, p.arm_a_length_m / 2, p.arm_b_mass_kg, p.arm_b_length_m / 2, end)
 
+    def __post_init__(self) -> None:
+        ka, kb = self.belt_ratio_a, self.belt_ratio_b
+        # interleaved per motor [q1a, q1b, ...]: tau = coef / k * cos(q / k)
+        object.__setattr__(self, "_inv_k", np.array([1.0 / ka, 1.0 / kb] * 3))
+        object.__setattr__(self, "_coef", np.ravel(np.column_stack([self.coef_a_nm, self.coef_b_nm])) * self._inv_k)
+
     def torques(self, q) -> np.ndarray:
         """Motor torques (6,) N m that hold the device still against gravity at angles q."""
-        out = np.empty(6)
-        ka, kb = self.belt_ratio_a, self.belt_ratio_b
-        for i in range(3):
-            out[2 * i] = self.coef_a_nm[i] * math.cos(q[2 * i] / ka) / ka
-            out[2 * i + 1] = self.coef_b_nm[i] * math.cos(q[2 * i + 1] / kb) / kb
-        return out
+        return self._coef * np.cos(np.asarray(q) * self._inv_k)
 
     def potential_j(self, q) -> float:
         """V(q) up to a constant (J): ``sum G_a sin(thA) + G_b sin(thB)``."""

@@ -135,7 +135,7 @@ class CameraPose(PoseSource):
     def reset(self, truth, q, t_s, rng, sim=None):
         super().reset(truth, q, t_s, rng, sim)
         self._pending.clear()
-        self._next_frame = 0
+        self._next_frame = 1  # frame 0 is the calibration at reset (X_hat = truth)
         self._t0 = t_s
         self._frame_t = t_s
 

@@ -21,6 +21,7 @@ from ..sim import DEFAULT_HAND, HandParams, MEPaMSim
 from ..vision.camera import DEFAULT_CAMERA, PinholeCamera
 from .observations import (OBS_MODES, PLUCKER_HIGH, PLUCKER_LOW, PLUCKER_SIZE, PLUCKER_SLICES, PROPRIO_START,
                            STATE_HIGH, STATE_LOW, STATE_SIZE, STATE_SLICES, observation_space)
+from ._kernels import TILT, WORKSPACE, fill_plucker_obs
 from .physics import DevicePhysics
 from .rewards import RewardConfig
 from .task import TRAIN_PROFILES, Scenario, with_user_arm
@@ -212,6 +213,7 @@ class MEPaMHapticEnv(gym.Env):
         self._twist_hat = np.zeros(6)
         self._image = np.zeros((self.image_size[1], self.image_size[0], 3), np.uint8)
         self._obs_buf = np.zeros(PLUCKER_SIZE, np.float32)
+        self._twist_true, self._felt, self._centroid_true = np.zeros(6), np.zeros(6), np.zeros(3)
         self._t = 0.0
         self._steps = 0
 
@@ -270,30 +272,30 @@ class MEPaMHapticEnv(gym.Env):
         truth = phys.true_pose()
         src.update(self._t, truth, phys.actuator_state()[0], self.sim)
         self._capture_image()
-        felt = phys.felt_wrench()
-        tw_true = phys.centroid_twist(truth)
-        c_true = truth.position + truth.rotation @ self._centroid_local
-        ideal = self.scenario.venv.wrench(c_true, tw_true[:3], truth.rotation, tw_true[3:])
-        terms = self.reward_config.terms(felt, ideal, a)
-        reasons = self._termination(truth, diverged)
+        c = self._cfg
+        flags, ep, er = phys.true_state(src.vertices, src.rotation, self._home_centroid, c["workspace_radius_m"],
+                                        self._cos_max_tilt, self._twist_true, self._felt, self._centroid_true)
+        tw = self._twist_true
+        ideal = self.scenario.venv.wrench(self._centroid_true, tw[:3], truth.rotation, tw[3:])
+        terms = self.reward_config.terms(self._felt, ideal, a)
+        reasons = self._termination(truth, diverged, flags)
         terminated = bool(reasons)
         truncated = (not terminated) and self._steps >= self.max_steps
         obs = self._observation(truth)
-        info = self._info(truth, felt, ideal, out, terms)
+        info = self._info(truth, self._felt.copy(), ideal, out, terms, ep, er)
         info["termination"] = ",".join(reasons)
         info["physics_diverged"] = diverged
         return obs, terms["reward"], terminated, truncated, info
 
     # ------------------------------------------------------------------ helpers
-    def _termination(self, truth: Pose, diverged: bool) -> list[str]:
+    def _termination(self, truth: Pose, diverged: bool, flags: int) -> list[str]:
         c = self._cfg
         out = []
         if diverged:
             out.append("physics_diverged")
-        d = truth.position + truth.rotation @ self._centroid_local - self._home_centroid
-        if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > c["workspace_radius_m"] ** 2:
+        if flags & WORKSPACE:
             out.append("workspace")
-        elif truth.rotation[2, 2] < self._cos_max_tilt:
+        if flags & TILT:
             out.append("tilt")
         if self._steps % c["condition_check_steps"] == 0:
             q = self.physics.actuator_state()[0]
@@ -323,31 +325,25 @@ class MEPaMHapticEnv(gym.Env):
             o[s["wrench_desired"]], o[s["last_action"]] = self._wrench_desired, self._last_action
             return np.clip(o, STATE_LOW, STATE_HIGH, out=o)
         o = self._obs_buf
-        src, s = self.source, PLUCKER_SLICES
+        src = self.source
         q, qd = self.physics.actuator_state()
-        o[s["plucker"]] = src.plucker.reshape(21)
-        o[s["q"]], o[s["qd"]] = q, qd
-        o[s["position_hat"]] = src.vertices[0]
-        o[s["rotation_hat"]] = src.rotation[:, :2].T.reshape(6)
-        o[s["twist_hat"]] = self._twist_hat
-        o[s["wrench_desired"]], o[s["last_action"]] = self._wrench_desired, self._last_action
-        o[s["estimate_ok"]] = 1.0 if src.ok else 0.0
-        o[s["estimate_age"]] = src.age_s
-        np.clip(o, PLUCKER_LOW, PLUCKER_HIGH, out=o)
+        fill_plucker_obs(o, src.plucker, q, qd, src.vertices, src.rotation, self._twist_hat, self._wrench_desired,
+                         self._last_action, src.ok, src.age_s, PLUCKER_LOW, PLUCKER_HIGH)
         if self.obs_mode == "image":
             return {"image": self._image.copy(), "proprio": o[PROPRIO_START:].copy()}
         return o.copy()
 
-    def _info(self, truth: Pose, felt, ideal, out, terms) -> dict:
+    def _info(self, truth: Pose, felt, ideal, out, terms, ep: float | None = None, er: float | None = None) -> dict:
         src = self.source
         est = src.pose()
-        ep, er = float(np.linalg.norm(est.position - truth.position)), rotation_angle_rad(est.rotation, truth.rotation)
+        if ep is None:
+            ep, er = float(np.linalg.norm(est.position - truth.position)), rotation_angle_rad(est.rotation, truth.rotation)
         info = {
             "pose_true": truth, "pose_estimate": est, "estimation_error_m": ep, "estimation_error_rad": er,
             "estimate_ok": bool(src.ok), "wrench_desired": self._wrench_desired.copy(),
             "wrench_ideal": np.asarray(ideal, dtype=np.float64).copy(), "wrench_felt": felt,
             "torques": np.zeros(6) if out is None else out.tau_nm.copy(),
-            "saturation": 0.0 if out is None else float(out.saturated.mean()),
+            "saturation": 0.0 if out is None else int(out.saturated.sum()) / 6.0,
             "task": self.scenario.task_name, "profile": self.scenario.profile_name, "time_s": self._t,
         }
         if not terms:

@@ -13,6 +13,7 @@ import numpy as np
 from ..control.gravity import GravityModel
 from ..pose import Pose
 from ..sim import ACTUATOR_NAMES, MEPaMSim
+from . import _kernels as _k
 
 
 class DevicePhysics:
@@ -45,6 +46,15 @@ class DevicePhysics:
 
     def true_pose(self) -> Pose:
         return Pose._trusted(self._xpos.copy(), self._xmat.copy())
+
+    def true_state(self, b_hat: np.ndarray, rot_hat: np.ndarray, home_centroid: np.ndarray, radius_m: float,
+                   cos_tilt: float, twist_out: np.ndarray, felt_out: np.ndarray, centroid_out: np.ndarray):
+        """One compiled call: true centroid twist and centroid, felt wrench (into the out arrays),
+        termination flags (``_kernels.WORKSPACE | TILT``) and the estimation errors (m, rad)."""
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._platform, self._vel, 0)
+        return _k.true_state(self._xpos, self._xmat, self.centroid_local, self._vel, self._site_mat, self._f,
+                             self._t, home_centroid, radius_m * radius_m, cos_tilt, b_hat, rot_hat, twist_out,
+                             felt_out, centroid_out)
 
     def centroid_twist(self, pose: Pose) -> np.ndarray:
         """True (v of the centroid, omega) of the platform in F0."""
