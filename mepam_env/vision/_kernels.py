@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from ..kinematics import _kernels as KK
+from ._la_kernels import cross as _cross
 
 OK = 0
 BAD_LINE = 10  # zero, non-finite, or at infinity
@@ -35,13 +36,6 @@ STATUS_TEXT = {
 }
 DIRECTION_COS_MIN = math.cos(math.radians(30.0))
 """Estimated axes more than 30 deg from the known leg direction are rejected."""
-
-
-@njit(cache=True)
-def _cross(a, b, out):
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
 
 
 @njit(cache=True)

@@ -12,6 +12,7 @@ import numpy as np
 from numba import njit
 
 from ..kinematics import _kernels as KK
+from ._kernels import axes_plucker
 from ._la_kernels import cross as _cross
 
 
@@ -101,21 +102,8 @@ def pose_axes(pos, rot, g, rot_cw, t_cw, a_out, pl_out):
     r = g[0]
     b = np.empty((3, 3))
     KK.platform_vertices(pos, rot, g, b)
-    u = np.empty(3)
-    pc = np.empty(3)
-    m = np.empty(3)
     for i in range(3):
         ca, sa = KK._COS_A[i], KK._SIN_A[i]
         li = r - (ca * b[i, 0] + sa * b[i, 1])
         a_out[i, 0], a_out[i, 1], a_out[i, 2] = b[i, 0] + li * ca, b[i, 1] + li * sa, b[i, 2]
-        for k in range(3):
-            u[k] = -(rot_cw[0, k] * ca + rot_cw[1, k] * sa)
-            pc[k] = 0.0
-            for j in range(3):
-                pc[k] += rot_cw[j, k] * (a_out[i, j] - t_cw[j])
-        _cross(pc, u, m)
-        h = math.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2])
-        for k in range(3):
-            pl_out[i, k] = u[k]
-            pl_out[i, 3 + k] = m[k] / h
-        pl_out[i, 6] = h
+    axes_plucker(pos, rot, g, rot_cw, t_cw, pl_out)
