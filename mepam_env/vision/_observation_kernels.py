@@ -13,7 +13,6 @@ from numba import njit
 
 from ..kinematics import _kernels as KK
 from ._kernels import axes_plucker
-from ._la_kernels import cross as _cross
 
 
 @njit(cache=True)
