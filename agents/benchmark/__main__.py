@@ -22,6 +22,8 @@ MODES: dict[str, tuple[str, str]] = {
     "wall": ("agents.benchmark.wall", "wall rendering: static force accuracy per pose source, 5 kN/m step response"),
     "controllers": ("agents.benchmark.controllers",
                     "pose source x controller x held-out profile/task grid: transparency, passivity, speed"),
+    "vision": ("agents.benchmark.vision",
+               "edge lines extracted from rendered camera images vs the paper's 1-px noise: accuracy, speed"),
 }
 """Registered modes: name -> (module path, help text)."""
 

@@ -1,5 +1,6 @@
 """Camera model, cylinder-edge geometry, the leg-observation pose estimator (closed form and
-maximum-likelihood refinement), its uncertainty (CRLB, observability maps) and a pose filter."""
+maximum-likelihood refinement), its uncertainty (CRLB, observability maps), a pose filter and
+the extraction of the legs' edge lines from camera images."""
 
 from .camera import PinholeCamera
 from .cylinder import axis_plucker, edge_normals, edge_segments_px, leg_axes
@@ -10,6 +11,7 @@ from .estimator import (
     estimate_poses_from_lines,
     leg_edge_lines,
 )
+from .extraction import ExtractionSettings, LineExtraction, extract_leg_lines, line_distance_px
 from .filtering import PoseFilter, encoder_measurement
 from .noise import parse_noise
 from .refine import (
@@ -28,4 +30,5 @@ __all__ = [
     "EdgeObservations", "EdgePoints", "ObservabilityMap", "PoseFilter", "RefinedEstimate", "crlb",
     "encoder_measurement", "fisher_information", "gaussian_edge_points", "observability_map", "point_covariance",
     "pose_std", "predicted_edge_lines", "refine_pose",
+    "ExtractionSettings", "LineExtraction", "extract_leg_lines", "line_distance_px",
 ]

@@ -22,9 +22,14 @@ minimum channel is dark: 10-35 of 255 in the rendered images).
    a slanted edge but not along an axis-parallel one. Profiles without a bright
    plateau inside and a dark plateau outside, or not monotonic, are rejected:
    occlusion by another leg, a sleeve or the platform, and the leg's ends.
-3. Robust line: total least squares, iteratively rejecting residuals above
-   ``max(k_sigma sigma_MAD, floor)``; then ``trim_samples`` samples are dropped at
-   both ends of each run of inliers (next to an occlusion or a leg end).
+3. Robust line, started at the median point: least squares, iteratively
+   rejecting residuals above ``max(k_sigma sigma_MAD, floor)``; then
+   ``trim_samples`` samples are dropped at both ends of each run of inliers (next
+   to an occlusion or a leg end). The line is either free (total least squares)
+   or, by default, constrained to the leg's vanishing point: every edge of leg i
+   is a generator of its cylinder, parallel to the fixed y_i, so it passes
+   exactly through ``v_i = K R^T y_i``; one unknown per edge instead of two, and
+   a median start that survives up to half the points on another structure.
 
 The loops are compiled (``_edge_kernels``).
 """
@@ -47,20 +52,26 @@ def as_channels(image: np.ndarray) -> np.ndarray:
     return image[:, :, None] if image.ndim == 2 else image
 
 
-def fit_edge(image3: np.ndarray, seed_line, margin_px: float, settings):
+def fit_edge(image3: np.ndarray, seed_line, margin_px: float, settings, vp=None, vp_at_infinity: bool = False):
     """Fit the edge near ``seed_line`` (bright side negative) in an (H, W, C) uint8 image.
 
+    ``vp``: the leg's vanishing point (homogeneous, 3): the line is then constrained to
+    pass through it (``vp_at_infinity``: parallel to ``vp[:2]``); None: free line.
     Returns ``((line (3,), rms_px, n_points, segment (2, 2)), "ok")`` or ``(None, reason)``.
     ``settings`` is an ``extraction.ExtractionSettings``.
     """
     st = settings
+    if vp is None:
+        mode, vp = EK.FREE, np.zeros(3)
+    else:
+        mode, vp = (EK.PENCIL_PARALLEL if vp_at_infinity else EK.PENCIL_POINT), np.asarray(vp, dtype=np.float64)
     line = np.empty(3)
     stats = np.empty(8)
     seed = np.asarray(seed_line, dtype=np.float64)
     code = EK.fit_edge(image3, seed, float(margin_px), int(st.profile_half_px), float(st.in_min_level),
                        float(st.out_max_level), float(st.monotone_tol_level), float(st.k_sigma),
                        float(st.coarse_floor_px), float(st.inlier_floor_px), int(st.trim_samples),
-                       int(st.min_points), float(st.max_rms_px), line, stats)
+                       int(st.min_points), float(st.max_rms_px), vp, mode, line, stats)
     if code != EK.FIT_OK:
         return None, _REASONS[code].format(n0=stats[0], n1=stats[1], rms=stats[3], min_points=st.min_points,
                                            max_rms=st.max_rms_px)

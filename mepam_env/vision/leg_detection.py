@@ -29,7 +29,6 @@ from __future__ import annotations
 import functools
 import math
 
-import cv2
 import numpy as np
 
 from ..params import MEPaMParams
@@ -46,7 +45,8 @@ def vanishing_points(camera: PinholeCamera, params: MEPaMParams) -> np.ndarray:
     return v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
-def _parallel(v: np.ndarray, camera: PinholeCamera) -> bool:
+def is_parallel(v: np.ndarray, camera: PinholeCamera) -> bool:
+    """True when the vanishing point v is at infinity (the leg's edges are parallel in the image)."""
     diag = math.hypot(camera.width_px, camera.height_px)
     return abs(v[2]) * diag <= 1e-9 * math.hypot(v[0], v[1])
 
@@ -75,7 +75,7 @@ def line_index(line, v: np.ndarray, camera: PinholeCamera) -> float:
 def line_from_index(s: float, v: np.ndarray, camera: PinholeCamera) -> np.ndarray:
     """The pencil line through v of index s, oriented with normal e: ``e . p + c = 0``."""
     c0 = _centre(camera)
-    if _parallel(v, camera):
+    if is_parallel(v, camera):
         e = pencil_normals(v, c0[None])[0]
         return np.array([e[0], e[1], -float(e @ c0) - s])
     vp = v[:2] / v[2]
@@ -94,7 +94,7 @@ def edge_pair_lines(s_lo: float, s_hi: float, v: np.ndarray, camera: PinholeCame
 
 
 @functools.lru_cache(maxsize=16)
-def band_width_bounds_px(camera: PinholeCamera, params: MEPaMParams, n_poses: int = 64) -> np.ndarray:
+def band_width_bounds_px(camera: PinholeCamera, params: MEPaMParams, n_poses: int = 256) -> np.ndarray:
     """Per leg ``(min, max)`` band width ``s_hi - s_lo`` (px) over random workspace poses, (3, 2)."""
     from ..kinematics import sample_workspace_poses
     from .cylinder import exact_edge_lines
@@ -116,6 +116,8 @@ class GradientVotes:
     (computed once per image, shared by the legs). ``points`` are in full-image px."""
 
     def __init__(self, image3: np.ndarray, threshold: float, stride: int) -> None:
+        import cv2  # imported here: ``mepam_env.vision`` stays importable without OpenCV
+
         from ._edge_kernels import gray_strided
 
         h, w = image3.shape[0] // stride, image3.shape[1] // stride
@@ -152,7 +154,7 @@ def detect_band(votes: GradientVotes, v: np.ndarray, camera: PinholeCamera, widt
     if len(votes.points) == 0:
         return None, "no strong edges in the image"
     c0 = _centre(camera)
-    if _parallel(v, camera):
+    if is_parallel(v, camera):
         e = np.broadcast_to(pencil_normals(v, c0[None]), votes.points.shape)
     else:
         e = pencil_normals(v, votes.points)
