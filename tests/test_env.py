@@ -185,3 +185,17 @@ def test_compiled_bookkeeping_matches_the_layout_and_reference_functions():
     ep, er = truth.error_to(est)
     assert abs(info["estimation_error_m"] - ep) < 1e-15 and abs(info["estimation_error_rad"] - er) < 1e-12
     np.testing.assert_allclose(info["wrench_felt"], env.physics.felt_wrench(), atol=1e-12)
+
+
+def test_vision_image_source_end_to_end():
+    """Rendered frames -> OpenCV extraction -> estimator inside the loop (real pixels, no mock)."""
+    env = MEPaMHapticEnv(pose_source="vision_image", profile="push_into_wall", camera_hz=250.0)
+    env.reset(seed=0)
+    err = []
+    for _ in range(40):
+        *_, term, _, info = env.step(np.zeros(6, np.float32))
+        assert not term and info["estimate_ok"]
+        err.append(info["estimation_error_m"])
+    # 640 x 480 extraction: ~1e-4 m typical (agents.benchmark vision), plus <= 4 ms of hold at ~mm/s
+    assert max(err[8:]) < 1e-3, err
+    assert env.source.image is not None and env.source.image.shape == (480, 640, 3)
