@@ -7,7 +7,14 @@
   mode; everywhere it adds ``m_c a_hat`` (a fraction of the device's effective mass
   at the handle times the estimated acceleration, by finite differences of the
   estimated twist, low-pass filtered) so the user feels less of the device's inertia.
+  The estimated twist is ``J(X_hat) q_dot``, so it steps when a camera frame changes
+  X_hat: the acceleration estimate is held on steps where ``estimate_age`` drops.
   Gravity is already compensated by the environment's controller.
+  Inertia compensation is off by default (``mass_kg=0``): it is positive feedback on a
+  differentiated, frame-stepped estimate, and in wall contact with the vision source it
+  doubled the force error (push into a 2000 N/m wall, 2 seeds, felt-vs-ideal force RMSE:
+  zero residual 0.82 N, damping only 0.21 N, damping + 0.15 kg 2.25 N with exact lines;
+  1.40 / 0.90 / 2.28 N with the paper noise). With the oracle source it helps slightly.
 """
 
 from __future__ import annotations
@@ -74,7 +81,7 @@ class DampedInertiaResidual(_Baseline):
     """
 
     def __init__(self, action_space, residual_force_n: float = 2.0, residual_moment_nm: float = 0.1,
-                 control_dt_s: float = 1e-3, damping_ns_per_m: float = 4.0, mass_kg: float = 0.15,
+                 control_dt_s: float = 1e-3, damping_ns_per_m: float = 4.0, mass_kg: float = 0.0,
                  accel_cutoff_hz: float = 30.0) -> None:
         super().__init__(action_space)
         self.scale = np.array([residual_force_n] * 3 + [residual_moment_nm] * 3)
@@ -84,15 +91,19 @@ class DampedInertiaResidual(_Baseline):
         self.alpha = 1.0 - np.exp(-2 * np.pi * accel_cutoff_hz * control_dt_s)
         self._prev: dict[int, np.ndarray] = {}
         self._acc: dict[int, np.ndarray] = {}
+        self._age: dict[int, float] = {}
 
     def _act(self, obs, k, episode_start):
         v = obs[PLUCKER_SLICES["twist_hat"]][:3].astype(np.float64)
         fd = obs[PLUCKER_SLICES["wrench_desired"]][:3]
+        age = float(obs[PLUCKER_SLICES["estimate_age"]][0])
         start = episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[k])
         if start or k not in self._prev:
-            self._prev[k], self._acc[k] = v.copy(), np.zeros(3)
-        self._acc[k] += self.alpha * ((v - self._prev[k]) / self.dt - self._acc[k])
-        self._prev[k] = v.copy()
+            self._prev[k], self._acc[k], self._age[k] = v.copy(), np.zeros(3), age
+        new_frame = age < self._age[k]
+        if not new_frame:
+            self._acc[k] += self.alpha * ((v - self._prev[k]) / self.dt - self._acc[k])
+        self._prev[k], self._age[k] = v.copy(), age
         force = self.m * self._acc[k]
         if np.any(fd != 0.0):
             force = force - self.b * v
