@@ -410,3 +410,26 @@ def test_state_round_trip():
     sim.set_state(state)
     sim.step(tau, n=50)
     assert np.array_equal(sim.data.qpos, qpos)
+
+
+def test_hand_wrench_kernel_matches_mujoco_quaternion_functions():
+    from mepam_env.sim._kernels import hand_wrench
+
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        qa, qh = rng.normal(size=4), rng.normal(size=4)
+        qa, qh = qa / np.linalg.norm(qa), qh / np.linalg.norm(qh)
+        user, vel, avel = rng.normal(size=6), rng.normal(size=6), rng.normal(size=6)
+        pa, ph = rng.normal(size=3), rng.normal(size=3)
+        k, c, kr, cr, wt = rng.uniform(0, 100, 5)
+        out = np.empty(6)
+        hand_wrench(user, wt, k, c, kr, cr, pa, ph, qa, qh, vel, avel, out)
+        qinv, qerr, rv = np.empty(4), np.empty(4), np.empty(3)
+        mujoco.mju_negQuat(qinv, qh)
+        mujoco.mju_mulQuat(qerr, qa, qinv)
+        mujoco.mju_quat2Vel(rv, qerr, 1.0)
+        ref = user.copy()
+        ref[2] += wt
+        ref[:3] += k * (pa - ph) - c * (vel[3:] - avel[3:])
+        ref[3:] += kr * rv - cr * (vel[:3] - avel[:3])
+        np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-9)

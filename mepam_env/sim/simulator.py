@@ -17,6 +17,7 @@ from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose
 from ..vision.camera import PinholeCamera
 from .assembly import leg_joints
+from . import _kernels
 from .hand import DEFAULT_HAND, HandParams
 from .model import DEFAULT_CAMERA, DEFAULT_OPTIONS, HAND_GEOM_GROUP, LEGS, SimOptions, build_spec, home_pose
 
@@ -82,6 +83,10 @@ class MEPaMSim:
         self._user_wrench = np.zeros(6)
         self._anchor_vel = np.zeros(6)
         d = self.data
+        ids = self._act_ids
+        contiguous = np.array_equal(ids, np.arange(ids[0], ids[0] + 6))
+        self._ctrl = d.ctrl[int(ids[0]):int(ids[0]) + 6] if contiguous else np.zeros(6)
+        self._ctrl_scatter = None if contiguous else ids
         self._views = {
             "xfrc": d.xfrc_applied[self._hand_body], "hand_pos": d.xpos[self._hand_body],
             "hand_quat": d.xquat[self._hand_body], "anchor_pos": d.mocap_pos[self._anchor_mocap],
@@ -249,7 +254,9 @@ class MEPaMSim:
     def step(self, torques, n: int = 1) -> None:
         """Apply motor torques (6,) N m (clipped to +-motor_torque_limit_nm) and ``mj_step`` ``n`` times."""
         lim = self.params.motor_torque_limit_nm
-        self.data.ctrl[self._act_ids] = np.clip(np.asarray(torques, dtype=float).reshape(6), -lim, lim)
+        np.clip(np.asarray(torques, dtype=float).reshape(6), -lim, lim, out=self._ctrl)
+        if self._ctrl_scatter is not None:
+            self.data.ctrl[self._ctrl_scatter] = self._ctrl
         m, d = self.model, self.data
         if not self._uses_arm:  # applied wrench constant over the step: plain mj_step
             self._update_hand_forces()
@@ -298,7 +305,7 @@ class MEPaMSim:
         self._weight_n = h.hand_mass_kg * self.params.gravity_m_s2 if h.support_weight else 0.0
         self._arm = (h.arm_stiffness_n_per_m, h.arm_damping_ns_per_m,
                      h.arm_rot_stiffness_nm_per_rad, h.arm_rot_damping_nms_per_rad)
-        self._vel6, self._q4a, self._q4b, self._rv3 = np.empty(6), np.empty(4), np.empty(4), np.empty(3)
+        self._vel6 = np.zeros(6)
 
     def _update_hand_forces(self) -> None:
         """xfrc_applied of the hand = user wrench + weight support + arm spring-damper.
@@ -307,19 +314,11 @@ class MEPaMSim:
         ``mj_step1`` (positions, velocities of this step) and ``mj_step2``.
         """
         v = self._views  # cached views into MjData (its buffers never move)
-        w = v["xfrc"]
-        w[:] = self._user_wrench
-        w[2] += self._weight_n
-        if self._uses_arm:
-            k, c, kr, cr = self._arm
-            vel = self._vel6  # (angular, linear) at the body origin, world frame
-            mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._hand_body, vel, 0)
-            av = self._anchor_vel
-            w[:3] += k * (v["anchor_pos"] - v["hand_pos"]) - c * (vel[3:] - av[3:])
-            mujoco.mju_negQuat(self._q4a, v["hand_quat"])
-            mujoco.mju_mulQuat(self._q4b, v["anchor_quat"], self._q4a)
-            mujoco.mju_quat2Vel(self._rv3, self._q4b, 1.0)
-            w[3:] += kr * self._rv3 - cr * (vel[:3] - av[:3])
+        k, c, kr, cr = self._arm
+        if self._uses_arm:  # (angular, linear) velocity of the hand at its origin, world frame
+            mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._hand_body, self._vel6, 0)
+        _kernels.hand_wrench(self._user_wrench, self._weight_n, k, c, kr, cr, v["anchor_pos"], v["hand_pos"],
+                             v["anchor_quat"], v["hand_quat"], self._vel6, self._anchor_vel, v["xfrc"])
 
     # ---- rendering -----------------------------------------------------------------
     def _renderer(self, width: int, height: int) -> mujoco.Renderer:
