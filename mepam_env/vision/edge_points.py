@@ -18,7 +18,7 @@ from ..params import MEPaMParams
 from ..pose import Pose
 from .camera import DEFAULT_CAMERA, PinholeCamera
 from .cylinder import edge_segments_px
-from .noise import clip_segment_to_image, fit_line_tls
+from .noise import fit_line_tls, sample_edge_points, visible_sample_segments
 
 
 def visible_segments(pose: Pose, camera: PinholeCamera | None = None, params: MEPaMParams | None = None):
@@ -26,16 +26,8 @@ def visible_segments(pose: Pose, camera: PinholeCamera | None = None, params: ME
     and its number of sample points (one per whole pixel of length), or None when fewer
     than 2 (the sampling of ``vision.noise.apply_gaussian_noise``)."""
     cam = camera or DEFAULT_CAMERA
-    segs = edge_segments_px(pose, cam, params)
-    out = []
-    for leg in segs:
-        row = []
-        for p0, p1 in leg:
-            clipped = clip_segment_to_image(p0, p1, cam.width_px, cam.height_px)
-            n = 0 if clipped is None else int(math.floor(np.linalg.norm(clipped[1] - clipped[0])))
-            row.append((clipped[0], clipped[1], n) if n >= 2 else None)
-        out.append(tuple(row))
-    return tuple(out)
+    vis = visible_sample_segments(edge_segments_px(pose, cam, params), cam.width_px, cam.height_px)
+    return tuple(tuple(vis[2 * i:2 * i + 2]) for i in range(3))
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,18 +47,7 @@ def gaussian_edge_points(pose: Pose, camera: PinholeCamera | None = None, params
         raise ValueError("rng must be a numpy.random.Generator")
     if not (isinstance(sigma_px, (int, float)) and math.isfinite(sigma_px) and sigma_px >= 0.0):
         raise ValueError(f"sigma_px must be a finite number >= 0, got {sigma_px!r}")
-    lines = np.zeros((3, 2, 3))
-    pts = []
-    for i, leg in enumerate(visible_segments(pose, camera, params)):
-        row = []
-        for e, seg in enumerate(leg):
-            if seg is None:
-                row.append(np.zeros((0, 2)))
-                continue
-            q0, q1, n = seg
-            t = (np.arange(n) + 0.5) / n
-            x = q0 + t[:, None] * (q1 - q0) + rng.normal(0.0, sigma_px, (n, 2))
-            lines[i, e] = fit_line_tls(x)
-            row.append(x)
-        pts.append(tuple(row))
-    return EdgePoints(tuple(pts), lines)
+    cam = camera or DEFAULT_CAMERA
+    flat = sample_edge_points(edge_segments_px(pose, cam, params), sigma_px, cam.width_px, cam.height_px, rng)
+    lines = np.array([fit_line_tls(x) if len(x) else np.zeros(3) for x in flat]).reshape(3, 2, 3)
+    return EdgePoints(tuple(tuple(flat[2 * i:2 * i + 2]) for i in range(3)), lines)
