@@ -30,8 +30,10 @@ $(STAMP): pyproject.toml requirements.lock | $(PY)
 	$(PY) -m pip install --no-deps --no-build-isolation -e .
 	touch $@
 
+# The main job: the paper reproduction (quick) and the controller benchmark (quick), a minute or two.
 run: venv
-	MUJOCO_GL=egl $(PY) -m agents.benchmark pose
+	MUJOCO_GL=egl $(PY) -m agents.benchmark pose --quick
+	MUJOCO_GL=egl $(PY) -m agents.benchmark controllers --quick
 
 test: venv
 	MUJOCO_GL=egl $(THREAD_CAPS) $(PY) -m pytest -q -n $(PYTEST_WORKERS) $(PYTEST_ARGS)

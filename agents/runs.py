@@ -1,0 +1,202 @@
+"""Run directories and environment construction shared by :mod:`agents.train` and :mod:`agents.evaluate`.
+
+A run directory holds::
+
+    config.yaml          resolved config (after --set overrides); parses back with agents.config
+    command.txt          the command line (and working directory) that started the run
+    model.zip            final model (also written on Ctrl-C)
+    vecnormalize.pkl     VecNormalize statistics of the final model
+    best_model.zip       best model of the EvalCallback (+ vecnormalize_best.pkl: statistics at that time)
+    checkpoints/         model_<steps>_steps.zip + model_vecnormalize_<steps>_steps.pkl
+    eval/evaluations.npz EvalCallback log
+    tb/                  TensorBoard logs (tensorboard: true)
+    summary.yaml         timesteps done, wall time, interrupted flag
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+from .config import RunConfig, load_config
+
+MODEL_FILE = "model.zip"
+VECNORM_FILE = "vecnormalize.pkl"
+BEST_MODEL_FILE = "best_model.zip"
+BEST_VECNORM_FILE = "vecnormalize_best.pkl"
+CONFIG_FILE = "config.yaml"
+COMMAND_FILE = "command.txt"
+SUMMARY_FILE = "summary.yaml"
+
+
+def default_run_dir(cfg: RunConfig, root: str | Path = "runs") -> Path:
+    """``<root>/<name>_<algo>_seed<S>_<YYYYmmdd-HHMMSS>`` (a numeric suffix if that exists already)."""
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    base = Path(root) / f"{cfg.name}_{cfg.algo.lower()}_seed{cfg.seed}_{stamp}"
+    out, k = base, 1
+    while out.exists():
+        out = base.with_name(f"{base.name}_{k}")
+        k += 1
+    return out
+
+
+TRAIN_INFO_KEYS = ("force_error_n", "moment_error_nm", "saturation", "estimation_error_m", "termination")
+"""Scalar ``info`` entries kept by :class:`SlimInfo` (for training: the rest is not needed, and
+DummyVecEnv deep-copies every info dict each step, which cost ~30 % of the step time)."""
+
+
+def _slim_info_class():
+    import gymnasium as gym
+
+    class SlimInfo(gym.Wrapper):
+        """Keep only the scalar ``info`` entries in :data:`TRAIN_INFO_KEYS`."""
+
+        def reset(self, **kw):
+            obs, info = self.env.reset(**kw)
+            return obs, {k: info[k] for k in TRAIN_INFO_KEYS if k in info}
+
+        def step(self, action):
+            obs, r, term, trunc, info = self.env.step(action)
+            return obs, r, term, trunc, {k: info[k] for k in TRAIN_INFO_KEYS if k in info}
+
+    return SlimInfo
+
+
+def make_single_env(env_id: str, env_kwargs: dict, seed: int | None = None, monitor: bool = True,
+                    slim_info: bool = False):
+    """One environment (module-level so SubprocVecEnv can pickle it under forkserver/spawn)."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import gymnasium as gym
+
+    import mepam_env  # noqa: F401  (registers MEPaM-Haptic-v0 in this process)
+
+    env = gym.make(env_id, **env_kwargs)
+    if slim_info:
+        env = _slim_info_class()(env)
+    if monitor:
+        from stable_baselines3.common.monitor import Monitor
+
+        env = Monitor(env)
+    if seed is not None:
+        env.action_space.seed(seed)
+    return env
+
+
+def _thunk(env_id, env_kwargs, seed, slim_info=True):
+    import multiprocessing
+
+    if multiprocessing.parent_process() is not None:  # a SubprocVecEnv worker: leave Ctrl-C to the learner
+        import signal
+
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return make_single_env(env_id, env_kwargs, seed, slim_info=slim_info)
+
+
+def is_image_obs(space) -> bool:
+    from gymnasium import spaces
+    from stable_baselines3.common.preprocessing import is_image_space
+
+    if isinstance(space, spaces.Dict):
+        return any(is_image_space(s) for s in space.spaces.values())
+    return is_image_space(space)
+
+
+def norm_obs_keys(space, configured):
+    """VecNormalize keys of a Dict observation: the configured ones, else every non-image Box key."""
+    from gymnasium import spaces
+    from stable_baselines3.common.preprocessing import is_image_space
+
+    if not isinstance(space, spaces.Dict):
+        return None
+    if configured is not None:
+        return list(configured)
+    return [k for k, s in space.spaces.items() if isinstance(s, spaces.Box) and not is_image_space(s)]
+
+
+def algo_gamma(cfg: RunConfig) -> float:
+    if "gamma" in cfg.hyperparams:
+        return float(cfg.hyperparams["gamma"])
+    import inspect
+
+    p = inspect.signature(cfg.algo_class.__init__).parameters.get("gamma")
+    return float(p.default) if p is not None and p.default is not inspect.Parameter.empty else 0.99
+
+
+def build_vec_env(cfg: RunConfig, env_kwargs: dict, n_envs: int, seed: int, vec_env: str | None = None,
+                  training: bool = True, vecnormalize_path: str | Path | None = None, slim_info: bool = True):
+    """``n_envs`` envs in a Dummy/SubprocVecEnv, VecNormalize (per ``cfg.normalize``, or loaded from
+    ``vecnormalize_path``), and VecTransposeImage for image observations.
+
+    ``training=False``: the statistics are frozen and rewards are not normalised (evaluation).
+    ``slim_info``: only the scalar info entries of :data:`TRAIN_INFO_KEYS` (faster).
+    """
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize, VecTransposeImage
+
+    fns = [partial(_thunk, cfg.env_id, env_kwargs, seed + i, slim_info) for i in range(n_envs)]
+    kind = vec_env or cfg.vec_env
+    if kind == "subproc" and n_envs > 1:
+        venv = SubprocVecEnv(fns, start_method=cfg.start_method)
+    else:
+        venv = DummyVecEnv(fns)
+    venv.seed(seed)
+    n = cfg.normalize
+    if vecnormalize_path is not None:
+        venv = VecNormalize.load(str(vecnormalize_path), venv)
+        venv.training = training
+        if not training:
+            venv.norm_reward = False
+    elif n.enabled:
+        venv = VecNormalize(venv, training=training, norm_obs=n.norm_obs, norm_reward=n.norm_reward and training,
+                            clip_obs=n.clip_obs, clip_reward=n.clip_reward, gamma=n.gamma or algo_gamma(cfg),
+                            epsilon=n.epsilon, norm_obs_keys=norm_obs_keys(venv.observation_space, n.norm_obs_keys))
+    if is_image_obs(venv.observation_space):
+        venv = VecTransposeImage(venv)
+    return venv
+
+
+def load_run_config(run_dir: str | Path) -> RunConfig:
+    return load_config(Path(run_dir) / CONFIG_FILE)
+
+
+def load_run(run_dir: str | Path, which: str = "final", device: str = "cpu") -> tuple[Any, Any, RunConfig]:
+    """(model, VecNormalize or None, config) of a run; ``which``: ``final``, ``best`` or a path to a .zip.
+
+    The VecNormalize is attached to a dummy single env, in eval mode (frozen statistics, no reward
+    normalisation); use it with :class:`agents.metrics.NormalizedAgent`.
+    """
+    run_dir = Path(run_dir)
+    cfg = load_run_config(run_dir)
+    if which == "final":
+        model_path, vn_path = run_dir / MODEL_FILE, run_dir / VECNORM_FILE
+    elif which == "best":
+        model_path = run_dir / BEST_MODEL_FILE
+        vn_path = run_dir / BEST_VECNORM_FILE
+        if not vn_path.exists():
+            vn_path = run_dir / VECNORM_FILE
+    else:
+        model_path = Path(which)
+        stem = model_path.name.removesuffix(".zip")
+        cand = model_path.with_name(stem.replace("model_", "model_vecnormalize_") + ".pkl")
+        vn_path = cand if cand.exists() else run_dir / VECNORM_FILE
+    if not model_path.exists():
+        raise FileNotFoundError(f"no model at {model_path}")
+    model = cfg.algo_class.load(str(model_path), device=device)
+    vn = None
+    if vn_path.exists():
+        import pickle
+
+        with open(vn_path, "rb") as f:
+            vn = pickle.load(f)  # VecNormalize without a venv: only its statistics are used
+        vn.training = False
+        vn.norm_reward = False
+    return model, vn, cfg
+
+
+def write_summary(run_dir: Path, **kw) -> None:
+    import yaml
+
+    with open(run_dir / SUMMARY_FILE, "w") as f:
+        yaml.safe_dump(kw, f, sort_keys=False)

@@ -1,0 +1,158 @@
+"""Train an SB3 agent on MEPaM-Haptic-v0 from a YAML config (rl-baselines3-zoo style).
+
+    python -m agents.train --config configs/ppo_residual_plucker.yaml \\
+        [--set key.sub=value ...] [--total-timesteps N] [--seed S] [--n-envs N] [--out RUN_DIR] [--runs-root runs]
+
+``--set`` values are read with ``yaml.safe_load`` (``--set hyperparams.gamma=0.98``,
+``--set env_kwargs.profile=[ramp,chirp]``, ``--set eval.enabled=false``). ``--out`` is the run
+directory itself (default ``<runs-root>/<name>_<algo>_seed<S>_<timestamp>``). The directory layout
+is in :mod:`agents.runs`. Ctrl-C stops training and still saves the model and the statistics.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from .config import ConfigError, RunConfig, apply_overrides, dump_config, load_raw, parse_config  # noqa: E402
+from .runs import (BEST_VECNORM_FILE, COMMAND_FILE, CONFIG_FILE, MODEL_FILE, VECNORM_FILE,  # noqa: E402
+                   build_vec_env, default_run_dir, write_summary)
+
+
+def _callbacks(cfg: RunConfig, run_dir: Path, eval_env):
+    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+
+    class SaveVecNormalize(BaseCallback):
+        """On a new best model: save the VecNormalize statistics next to best_model.zip."""
+
+        def _on_step(self) -> bool:
+            vn = self.model.get_vec_normalize_env()
+            if vn is not None:
+                vn.save(str(run_dir / BEST_VECNORM_FILE))
+            return True
+
+    cbs = []
+    if cfg.eval.enabled and eval_env is not None:
+        cbs.append(EvalCallback(eval_env, callback_on_new_best=SaveVecNormalize(),
+                                n_eval_episodes=cfg.eval.n_episodes, eval_freq=max(cfg.eval.freq // cfg.n_envs, 1),
+                                log_path=str(run_dir / "eval"), best_model_save_path=str(run_dir),
+                                deterministic=cfg.eval.deterministic, verbose=cfg.verbose))
+    if cfg.checkpoint.freq > 0:
+        cbs.append(CheckpointCallback(save_freq=max(cfg.checkpoint.freq // cfg.n_envs, 1),
+                                      save_path=str(run_dir / "checkpoints"), name_prefix="model",
+                                      save_vecnormalize=cfg.checkpoint.save_vecnormalize,
+                                      save_replay_buffer=cfg.checkpoint.save_replay_buffer, verbose=0))
+    return cbs
+
+
+def train(cfg: RunConfig, run_dir: str | Path | None = None, command: str | None = None,
+          runs_root: str | Path = "runs") -> Path:
+    """Train per ``cfg`` into ``run_dir`` (created; default :func:`agents.runs.default_run_dir`).
+
+    Returns the run directory. KeyboardInterrupt stops training early; the model and the
+    VecNormalize statistics are saved either way (``summary.yaml`` says ``interrupted: true``).
+    """
+    run_dir = Path(run_dir) if run_dir is not None else default_run_dir(cfg, runs_root)
+    if run_dir.exists() and any(run_dir.iterdir()):
+        raise FileExistsError(f"run directory {run_dir} exists and is not empty")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    dump_config(cfg, run_dir / CONFIG_FILE)
+    cmd = command if command is not None else " ".join(shlex.quote(a) for a in [sys.executable, "-m", "agents.train",
+                                                                                 *sys.argv[1:]])
+    (run_dir / COMMAND_FILE).write_text(f"cd {shlex.quote(os.getcwd())} && {cmd}\n")
+
+    if cfg.torch_threads is not None:
+        import torch
+
+        torch.set_num_threads(cfg.torch_threads)
+    algo = cfg.algo_class
+    env = build_vec_env(cfg, cfg.env_kwargs, cfg.n_envs, cfg.seed)
+    eval_env = None
+    if cfg.eval.enabled:
+        eval_env = build_vec_env(cfg, cfg.eval_env_kwargs(), 1, cfg.seed + 10_000, vec_env="dummy", training=False)
+    model = algo(cfg.policy, env, policy_kwargs=cfg.sb3_policy_kwargs() or None,
+                 tensorboard_log=str(run_dir / "tb") if cfg.tensorboard else None, seed=cfg.seed,
+                 verbose=cfg.verbose, device=cfg.device, **cfg.sb3_hyperparams())
+    t0 = time.perf_counter()
+    interrupted = False
+    try:
+        model.learn(total_timesteps=cfg.total_timesteps, callback=_callbacks(cfg, run_dir, eval_env),
+                    progress_bar=cfg.progress_bar, tb_log_name=cfg.algo.upper())
+    except KeyboardInterrupt:
+        interrupted = True
+        print(f"\ninterrupted: saving the model at {model.num_timesteps} timesteps to {run_dir}", file=sys.stderr)
+    finally:
+        wall = time.perf_counter() - t0
+        model.save(str(run_dir / MODEL_FILE))
+        vn = model.get_vec_normalize_env()
+        if vn is not None:
+            vn.save(str(run_dir / VECNORM_FILE))
+        write_summary(run_dir, algo=cfg.algo, timesteps=int(model.num_timesteps), wall_time_s=round(wall, 1),
+                      steps_per_s=round(model.num_timesteps / max(wall, 1e-9), 1), interrupted=interrupted)
+        env.close()
+        if eval_env is not None:
+            eval_env.close()
+    print(f"run directory: {run_dir}  ({model.num_timesteps} timesteps in {wall:.0f} s)")
+    return run_dir
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m agents.train", description=__doc__.split("\n\n")[0])
+    p.add_argument("--config", "-c", required=True, help="YAML run config (configs/*.yaml)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key (dotted path; value parsed as YAML); repeatable")
+    p.add_argument("--total-timesteps", "-n", type=int, help="shortcut for --set total_timesteps=N")
+    p.add_argument("--seed", type=int, help="shortcut for --set seed=S")
+    p.add_argument("--n-envs", type=int, help="shortcut for --set n_envs=N")
+    p.add_argument("--out", "-o", help="run directory (default: <runs-root>/<name>_<algo>_seed<S>_<timestamp>)")
+    p.add_argument("--runs-root", default="runs", help="parent of default run directories (default: runs)")
+    p.add_argument("--print-config", action="store_true", help="print the resolved config and exit")
+    return p
+
+
+def config_from_args(args) -> RunConfig:
+    overrides = list(args.overrides)
+    for key, v in (("total_timesteps", args.total_timesteps), ("seed", args.seed), ("n_envs", args.n_envs)):
+        if v is not None:
+            overrides.append(([key], v))
+    return parse_config(apply_overrides(load_raw(args.config), overrides))
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        cfg = config_from_args(args)
+    except (ConfigError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if args.print_config:
+        import yaml
+
+        print(yaml.safe_dump(cfg.to_dict(), sort_keys=False, default_flow_style=None), end="")
+        return 0
+    _interrupt_on_signals()
+    train(cfg, args.out, runs_root=args.runs_root)
+    return 0
+
+
+def _interrupt_on_signals() -> None:
+    """SIGINT and SIGTERM raise KeyboardInterrupt in the learner (so the model is saved), also when the
+    shell started us in the background with SIGINT ignored. SubprocVecEnv workers ignore SIGINT, so a
+    terminal Ctrl-C (sent to the whole process group) does not kill them before the save."""
+    import signal
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

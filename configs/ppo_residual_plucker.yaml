@@ -1,0 +1,73 @@
+# PPO residual policy on the Plücker/proprioceptive observation, vision pose source ('paper' noise).
+# The policy adds a wrench (|a| <= 1 -> residual_force_n, residual_moment_nm) to the paper's
+# open-loop F_d = Z_env(X_hat); reward: -|f_felt - f_ideal|^2 (transparency) - 0.01 |a|^2.
+#
+# What there is to learn: the vision estimate has quantisation errors of ~0.5-1 mm that change
+# slowly with the pose, so in contact F_d is off by ~1-2 N against the 2000 N/m wall; the encoder
+# angles q in the observation determine the true pose, so the policy can learn the
+# encoder-vs-vision discrepancy. Choices that made PPO learn within ~1M steps:
+# * gSDE exploration (use_sde, noise re-sampled every 32 steps): the device low-passes the
+#   action (the felt force follows a residual step with a ~20-30 ms lag), so white per-step noise
+#   is mostly filtered away and its effect on the return is buried in the episode-to-episode
+#   variance; with white noise (log_std_init -1 or -2) the return drifted *down* over 300k steps.
+# * mostly contact profiles (all from TRAIN_PROFILES): the correction matters in contact;
+#   band_limited_random adds return variance the policy cannot reduce (device inertia). With the
+#   full mix PPO was behind after 300k steps (ratio 1.10 vs 0.87). follow_path (free motion
+#   guided by the user) is kept so that the policy learns to output ~0 away from the wall: without
+#   it, on the held-out 'paper' profile (free motion, zero-residual error ~1 mN) it added ~1 N.
+# * residual_moment_nm 0.02 (default 0.1): moment errors of the paper's controller are ~4 mN m;
+#   a 0.1 N m moment residual mostly injected noise (moment RMSE x6).
+# * vec_env dummy: on the 2-core machine 2 envs in one process stepped faster than SubprocVecEnv
+#   (IPC per 1 ms step); use --set vec_env=subproc with more cores.
+# * 300k steps with a linearly decaying learning rate: with a constant 3e-4 the return peaked at
+#   ~250-300k steps and then got worse (3 seeds, 600k steps).
+name: ppo_residual_plucker
+algo: PPO
+total_timesteps: 300000
+seed: 0
+n_envs: 2
+vec_env: dummy
+start_method: forkserver
+env_id: MEPaM-Haptic-v0
+env_kwargs:
+  obs_mode: plucker
+  action_mode: residual
+  pose_source: vision
+  noise: paper
+  task: wall
+  profile: [push_into_wall, step, pulse_train, sine, follow_path]
+  residual_force_n: 2.0
+  residual_moment_nm: 0.02
+  episode_length_s: 2.0
+policy: MlpPolicy
+policy_kwargs:
+  net_arch: {pi: [64, 64], vf: [64, 64]}
+  activation_fn: tanh
+  log_std_init: -3.0
+hyperparams:
+  learning_rate: lin_3e-4
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.9
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  use_sde: true
+  sde_sample_freq: 32
+normalize:
+  norm_obs: true
+  norm_reward: true
+  clip_obs: 10.0
+  clip_reward: 10.0
+eval:
+  freq: 100000
+  n_episodes: 4
+  env_kwargs: {}
+checkpoint:
+  freq: 100000
+tensorboard: true
+progress_bar: true
+torch_threads: 1

@@ -1,0 +1,80 @@
+"""Smoke tests of the ``env``, ``wall`` and ``controllers`` benchmark modes (tiny settings, well under 60 s)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agents.benchmark.__main__ import main
+from agents.benchmark.traces import energy_balance, step_response
+
+
+def test_env_mode_tiny(tmp_path, capsys):
+    rc = main(["env", "--quick", "--speed-steps", "60", "--sweep-steps", "90", "--out", str(tmp_path)])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "Reacher-v5" in text and "ratio" in text and "real-time factor" in text
+    assert "uncaught exceptions 0 (OK)" in text
+    assert (tmp_path / "speed.csv").exists() and (tmp_path / "summary.json").exists()
+
+
+def test_wall_mode_quick(tmp_path, capsys):
+    rc = main(["wall", "--quick", "--out", str(tmp_path)])
+    text = capsys.readouterr().out
+    assert rc == 0
+    assert "(a) Static wall accuracy" in text and "(b) 5,000 N/m wall" in text
+    assert (tmp_path / "wall_5000.png").stat().st_size > 0
+    import csv
+
+    rows = list(csv.DictReader(open(tmp_path / "wall_static.csv")))
+    oracle = next(r for r in rows if r["source"] == "oracle")
+    assert float(oracle["err_pct"]) < 2.0  # the oracle renders the static wall within 2 %
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """A 64-step PPO run directory (exercises the trained-run loader)."""
+    pytest.importorskip("stable_baselines3")
+    from agents.train import main as train_main
+
+    out = tmp_path_factory.mktemp("run") / "tiny"
+    config = Path(__file__).resolve().parents[1] / "configs" / "ppo_residual_plucker.yaml"
+    rc = train_main(["-c", str(config), "-n", "64", "--n-envs", "1", "--set", "vec_env=dummy",
+                     "--set", "eval.enabled=false", "--set", "tensorboard=false", "--set", "progress_bar=false",
+                     "--set", "hyperparams.n_steps=64", "--set", "hyperparams.batch_size=32", "--set", "verbose=0",
+                     "--out", str(out)])
+    assert rc == 0 and (out / "model.zip").exists()
+    return out
+
+
+def test_controllers_mode_tiny(tmp_path, capsys, tiny_run):
+    rc = main(["controllers", "--quick", "--sources", "oracle", "vision paper", "--tasks", "wall", "--profiles",
+               "ramp", "--episode-s", "0.3", "--run", str(tiny_run), "--out", str(tmp_path)])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "run:tiny" in text and "| vision paper" in text
+    for name in ("summary.csv", "cells.csv", "episodes.csv", "wrench_tracking.png", "estimation_error_box.png",
+                 "force_rmse.png"):
+        assert (tmp_path / name).exists(), name
+
+
+def test_energy_balance_of_an_ideal_spring_is_zero():
+    from mepam_env.haptics import Spring
+
+    s = Spring(stiffness_n_per_m=100.0, damping_ns_per_m=0.0, rotational_stiffness_nm_per_rad=0.0)
+    t = np.linspace(0.0, 1.0, 2001)
+    c = np.array(s.anchor_m) + 0.01 * np.stack([np.sin(2 * np.pi * t), 0 * t, 0 * t], axis=1)
+    rot = np.repeat(np.eye(3)[None], len(t), axis=0)
+    mid = 0.5 * (c[1:] + c[:-1])  # force at the mid-point: trapezoidal work, exact for a linear spring
+    w = np.concatenate([-100.0 * (mid - np.array(s.anchor_m)), np.zeros((len(mid), 3))], axis=1)
+    assert np.abs(energy_balance(c, rot, w, s)).max() < 1e-12
+
+
+def test_step_response_metrics():
+    t = np.arange(1, 3001) * 1e-3
+    y = np.where(t < 0.1, 0.0, 1.0 - np.exp(-(t - 0.1) / 0.05) * np.cos(40 * (t - 0.1)))
+    sr = step_response(t, y, 0.5, 0.02)
+    assert sr["onset_s"] == pytest.approx(0.101, abs=1e-9)
+    assert sr["final"] == pytest.approx(1.0, abs=1e-6)
+    assert 0.0 < sr["overshoot_pct"] < 100.0
+    assert 0.1 < sr["settling_time_s"] < 0.3
