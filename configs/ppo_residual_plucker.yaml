@@ -5,22 +5,24 @@
 # What there is to learn: the vision estimate has quantisation errors of ~0.5-1 mm that change
 # slowly with the pose, so in contact F_d is off by ~1-2 N against the 2000 N/m wall; the encoder
 # angles q in the observation determine the true pose, so the policy can learn the
-# encoder-vs-vision discrepancy. Choices that made PPO learn within ~1M steps:
+# encoder-vs-vision discrepancy. Choices that made PPO learn within 300k steps:
 # * gSDE exploration (use_sde, noise re-sampled every 32 steps): the device low-passes the
 #   action (the felt force follows a residual step with a ~20-30 ms lag), so white per-step noise
 #   is mostly filtered away and its effect on the return is buried in the episode-to-episode
 #   variance; with white noise (log_std_init -1 or -2) the return drifted *down* over 300k steps.
-# * mostly contact profiles (all from TRAIN_PROFILES): the correction matters in contact;
-#   band_limited_random adds return variance the policy cannot reduce (device inertia). With the
-#   full mix PPO was behind after 300k steps (ratio 1.10 vs 0.87). follow_path (free motion
-#   guided by the user) is kept so that the policy learns to output ~0 away from the wall: without
-#   it, on the held-out 'paper' profile (free motion, zero-residual error ~1 mN) it added ~1 N.
+# * the whole training mix (TRAIN_PROFILES, listed explicitly): with contact profiles only
+#   (no band_limited_random / follow_path) the pooled held-out ratio was worse (1.06 +- 0.11 vs
+#   0.96 +- 0.07, 3 seeds, final models): the policy then pushes ~1 N where the user moves freely.
 # * residual_moment_nm 0.02 (default 0.1): moment errors of the paper's controller are ~4 mN m;
 #   a 0.1 N m moment residual mostly injected noise (moment RMSE x6).
 # * vec_env dummy: on the 2-core machine 2 envs in one process stepped faster than SubprocVecEnv
 #   (IPC per 1 ms step); use --set vec_env=subproc with more cores.
 # * 300k steps with a linearly decaying learning rate: with a constant 3e-4 the return peaked at
 #   ~250-300k steps and then got worse (3 seeds, 600k steps).
+# Result (3 seeds x 300k steps, ~5.5 min each with 3 runs side by side on 2 cores; held-out
+# profiles, vision, 5 episodes each, final model): felt-vs-ideal force RMSE / zero residual
+# ramp 0.70 +- 0.10, chirp 0.81 +- 0.12, but constant 2.07 +- 0.13 and paper ~1 N where the zero
+# residual has ~1 mN; pooled 0.96 +- 0.07 (best_model.zip: 0.90 +- 0.13).
 name: ppo_residual_plucker
 algo: PPO
 total_timesteps: 300000
@@ -35,7 +37,7 @@ env_kwargs:
   pose_source: vision
   noise: paper
   task: wall
-  profile: [push_into_wall, step, pulse_train, sine, follow_path]
+  profile: [push_into_wall, step, pulse_train, sine, band_limited_random, follow_path]
   residual_force_n: 2.0
   residual_moment_nm: 0.02
   episode_length_s: 2.0
