@@ -67,3 +67,22 @@ def test_camera_source_rate_and_latency():
     assert seen[:5] == [10, 20, 30, 40, 50], seen
     for t, tc in updates:
         assert 0.0035 <= t - tc + 1e-12 < 0.0035 + 1e-3
+
+
+def test_vision_source_fast_path_equals_the_public_estimator():
+    """The source calls the kernels directly at the camera rate; it must give what
+    leg_edge_lines + estimate_pose_from_lines give."""
+    from mepam_env.control.sources import VisionPose
+    from mepam_env.vision import estimate_pose_from_lines, leg_edge_lines
+
+    for noise in ("none", "paper"):
+        src = VisionPose(P, DEFAULT_CAMERA, noise=noise)
+        for pose in sample_workspace_poses(np.random.default_rng(1), 20, P):
+            src.reset(pose, inverse_kinematics(pose, P), 0.0, np.random.default_rng(0))
+            ok, b, rot, pl, lines = src.measure(pose, None)
+            ref_lines = leg_edge_lines(pose, DEFAULT_CAMERA, P, noise=noise)
+            ref = estimate_pose_from_lines(ref_lines, DEFAULT_CAMERA, P, near=pose)
+            assert ok and ref.ok
+            np.testing.assert_allclose(lines, ref_lines, atol=1e-9)
+            np.testing.assert_allclose(b, ref.pose.vertices(P), atol=1e-12)
+            np.testing.assert_allclose(pl, ref.plucker, atol=1e-12)

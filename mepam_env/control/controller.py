@@ -47,31 +47,30 @@ class HapticController:
         self._g = params.geometry_vector()
         self._j = np.zeros((6, 6))
         self.twist_hat = np.zeros(6)
+        self.centroid_hat = np.zeros(3)
         self.jacobian_ok = True
         self.limit_nm = params.motor_torque_limit_nm
         self.out = ControlOutput(np.zeros(6), np.zeros(6), np.zeros(6, bool), True)
-        self._tau = np.zeros(6)
+        self._zero6 = np.zeros(6)
+        self.n_saturated = 0
 
     def begin(self, q: np.ndarray, qd: np.ndarray, vertices_hat: np.ndarray) -> np.ndarray:
-        """Factor J(q, X_hat) and return the estimated centroid twist (v_c, omega), F0."""
-        self.jacobian_ok = KK.haptic_jacobian(q, qd, vertices_hat, self._g, self._j, self.twist_hat) == KK.OK
+        """Factor J(q, X_hat) and return the estimated centroid twist (v_c, omega), F0 (the
+        estimated centroid is left in ``centroid_hat``)."""
+        self.jacobian_ok = KK.haptic_jacobian(q, qd, vertices_hat, self._g, self._j, self.twist_hat,
+                                              self.centroid_hat) == KK.OK
         return self.twist_hat
 
     def torques(self, q: np.ndarray, vertices_hat: np.ndarray, wrench_centroid: np.ndarray | None,
                 extra_tau_nm: np.ndarray | None = None, gravity: bool = True) -> ControlOutput:
         """Clipped ``J^T F + extra + tau_g`` for a wrench at the estimated centroid (after :meth:`begin`)."""
-        tau = self._tau
-        if wrench_centroid is not None and self.jacobian_ok:
-            KK.haptic_torques(self._j, vertices_hat, wrench_centroid, tau)
-        else:
-            tau[:] = 0.0
-        if extra_tau_nm is not None:
-            tau += extra_tau_nm
-        if gravity and self.gravity is not None:
-            tau += self.gravity.torques(q)
         o = self.out
-        o.tau_unclipped_nm[:] = tau
-        np.clip(tau, -self.limit_nm, self.limit_nm, out=o.tau_nm)
-        np.not_equal(o.tau_nm, tau, out=o.saturated)
+        use_j = wrench_centroid is not None and self.jacobian_ok
+        g = self.gravity if gravity else None
+        self.n_saturated = KK.haptic_torques(
+            self._j, vertices_hat, wrench_centroid if wrench_centroid is not None else self._zero6, use_j,
+            extra_tau_nm if extra_tau_nm is not None else self._zero6,
+            g._coef if g is not None else self._zero6, g._inv_k if g is not None else self._zero6,
+            q, self.limit_nm, o.tau_unclipped_nm, o.tau_nm, o.saturated)
         o.ok = self.jacobian_ok
         return o

@@ -172,15 +172,31 @@ class VisionPose(CameraPose):
 
     def __init__(self, params, camera, rate_hz=250.0, latency_s=0.004, noise="paper") -> None:
         super().__init__(params, camera, rate_hz, latency_s)
-        parse_noise(noise)
+        self._kind = parse_noise(noise)[0]
         self.noise = noise
+        self._buf = (np.empty((3, 2, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 7)))
 
     def measure(self, truth, sim):
-        try:
-            lines = leg_edge_lines(truth, self.camera, self.params, self.noise, self.rng)
-        except ValueError:  # camera inside a cylinder: nothing seen
+        if self._kind == "gaussian":
+            try:
+                lines = leg_edge_lines(truth, self.camera, self.params, self.noise, self.rng)
+            except ValueError:  # camera inside a cylinder: nothing seen
+                return False, None, None, None, np.zeros((3, 2, 3))
+            return self._estimate(lines, self.camera)
+        # "none" / "paper": the same compiled kernels as leg_edge_lines and estimate_pose_from_lines,
+        # called directly (this runs at the camera rate inside the 1 kHz loop)
+        cam, lines, b, rot, a, pl = self.camera, *self._buf
+        if not VK.edge_lines_from_pose(truth.position, truth.rotation, self._g, cam.K, cam.rotation,
+                                       cam.position_m, lines):
             return False, None, None, None, np.zeros((3, 2, 3))
-        return self._estimate(lines, self.camera)
+        if self._kind == "paper":
+            flat = lines.reshape(6, 3)
+            VK.paper_noise(flat.copy(), float(cam.width_px), float(cam.height_px), flat)
+        status, _ = VK.estimate(lines, cam.K, cam.rotation, cam.position_m, self._g, self.vertices, True,
+                                b, rot, a, pl)
+        if status != VK.OK:
+            return False, None, None, None, lines.copy()
+        return True, b.copy(), rot.copy(), pl.copy(), lines.copy()
 
 
 class VisionImagePose(CameraPose):

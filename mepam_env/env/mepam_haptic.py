@@ -210,7 +210,7 @@ class MEPaMHapticEnv(gym.Env):
         self._cos_max_tilt = math.cos(max_tilt_rad)
         self._last_action = np.zeros(6)
         self._wrench_desired = np.zeros(6)
-        self._twist_hat = np.zeros(6)
+        self._twist_hat = self.controller.twist_hat  # updated in place by the controller
         self._image = np.zeros((self.image_size[1], self.image_size[0], 3), np.uint8)
         self._obs_buf = np.zeros(PLUCKER_SIZE, np.float32)
         self._twist_true, self._felt, self._centroid_true = np.zeros(6), np.zeros(6), np.zeros(3)
@@ -233,7 +233,7 @@ class MEPaMHapticEnv(gym.Env):
         self._next_image_t = 0.0
         self._last_action[:] = 0.0
         self._wrench_desired[:] = 0.0
-        self._twist_hat[:] = 0.0
+        self.controller.twist_hat[:] = 0.0
         self.scenario.reset(rng, self.sim, q0, start.vertices(self.params))
         self.source.reset(start, q0, 0.0, np.random.default_rng(rng.integers(2**63)), self.sim)
         self.scenario.apply(0.0, self.sim)
@@ -248,10 +248,8 @@ class MEPaMHapticEnv(gym.Env):
         phys, src, ctrl = self.physics, self.source, self.controller
         q, qd = phys.actuator_state()
         b_hat = src.vertices
-        twist = ctrl.begin(q, qd, b_hat)
-        self._twist_hat[:] = twist
-        c_hat = (b_hat[0] + b_hat[1] + b_hat[2]) / 3.0
-        fd = self.scenario.venv.wrench(c_hat, twist[:3], src.rotation, twist[3:])
+        twist = ctrl.begin(q, qd, b_hat)  # self._twist_hat is this array
+        fd = self.scenario.venv.wrench(ctrl.centroid_hat, twist[:3], src.rotation, twist[3:])
         self._wrench_desired[:] = fd
         scaled = a * self._action_scale
         if self.action_mode == "residual":
@@ -343,7 +341,7 @@ class MEPaMHapticEnv(gym.Env):
             "estimate_ok": bool(src.ok), "wrench_desired": self._wrench_desired.copy(),
             "wrench_ideal": np.asarray(ideal, dtype=np.float64).copy(), "wrench_felt": felt,
             "torques": np.zeros(6) if out is None else out.tau_nm.copy(),
-            "saturation": 0.0 if out is None else int(out.saturated.sum()) / 6.0,
+            "saturation": 0.0 if out is None else self.controller.n_saturated / 6.0,
             "task": self.scenario.task_name, "profile": self.scenario.profile_name, "time_s": self._t,
         }
         if not terms:
@@ -382,3 +380,5 @@ class MEPaMHapticEnv(gym.Env):
         self.physics = DevicePhysics(self.sim)
         grav = self._kwargs.get("gravity_compensation", True)
         self.controller = HapticController(self.params, self.physics.gravity_model() if grav else None)
+        self.controller.twist_hat[:] = self._twist_hat
+        self._twist_hat = self.controller.twist_hat

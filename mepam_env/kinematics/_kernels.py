@@ -324,10 +324,12 @@ def forward_near(q, g, near_b, use_near, b_out, rot_out):
 
 
 @njit(cache=True)
-def haptic_jacobian(q, qd, b, g, j_out, twist_out):
-    """Control-loop front half: J(q, X_hat) into j_out and the estimated centroid twist
-    ``(v_c, omega) = (v_B1 + omega x (c - B_1), omega)`` from the encoder rates.
-    Returns OK or SINGULAR (both outputs zero)."""
+def haptic_jacobian(q, qd, b, g, j_out, twist_out, centroid_out):
+    """Control-loop front half: J(q, X_hat) into j_out, the estimated centroid c of b, and the
+    estimated centroid twist ``(v_c, omega) = (v_B1 + omega x (c - B_1), omega)`` from the
+    encoder rates. Returns OK or SINGULAR (J and twist zero)."""
+    for k in range(3):
+        centroid_out[k] = (b[0, k] + b[1, k] + b[2, k]) / 3.0
     status = full_jacobian(q, b, g, j_out)
     if status != OK:
         twist_out[:] = 0.0
@@ -344,8 +346,9 @@ def haptic_jacobian(q, qd, b, g, j_out, twist_out):
 
 
 @njit(cache=True)
-def haptic_torques(j, b, wrench_c, tau_out):
-    """Control-loop back half: ``tau = J^T w_B1`` for a wrench (f, m) at the centroid of b."""
+def haptic_torques(j, b, wrench_c, use_j, extra, grav_coef, grav_inv_k, q, limit, tau_raw, tau_out, saturated):
+    """Control-loop back half: ``tau = J^T w_B1 (if use_j) + extra + grav_coef cos(q grav_inv_k)``
+    for a wrench (f, m) at the centroid of b, clipped to +-limit; returns the number saturated."""
     rx = (b[1, 0] + b[2, 0] - 2.0 * b[0, 0]) / 3.0
     ry = (b[1, 1] + b[2, 1] - 2.0 * b[0, 1]) / 3.0
     rz = (b[1, 2] + b[2, 2] - 2.0 * b[0, 2]) / 3.0
@@ -353,4 +356,15 @@ def haptic_torques(j, b, wrench_c, tau_out):
     w[3] += ry * wrench_c[2] - rz * wrench_c[1]
     w[4] += rz * wrench_c[0] - rx * wrench_c[2]
     w[5] += rx * wrench_c[1] - ry * wrench_c[0]
-    tau_out[:] = j.T @ w
+    n_sat = 0
+    for k in range(6):
+        t = extra[k] + grav_coef[k] * math.cos(q[k] * grav_inv_k[k])
+        if use_j:
+            for m in range(6):
+                t += j[m, k] * w[m]
+        tau_raw[k] = t
+        c = min(max(t, -limit), limit)
+        tau_out[k] = c
+        saturated[k] = c != t
+        n_sat += c != t
+    return n_sat
