@@ -199,3 +199,13 @@ def test_vision_image_source_end_to_end():
     # 640 x 480 extraction: ~1e-4 m typical (agents.benchmark vision), plus <= 4 ms of hold at ~mm/s
     assert max(err[8:]) < 1e-3, err
     assert env.source.image is not None and env.source.image.shape == (480, 640, 3)
+
+
+def test_bad_actions_raise_naming_the_action():
+    env = MEPaMHapticEnv()
+    env.reset(seed=0)
+    for bad in (np.full(6, np.nan), np.zeros(5), [0.0] * 7):
+        with pytest.raises(ValueError, match="action"):
+            env.step(bad)
+    obs, *_ = env.step(np.full(6, 5.0))  # out of range is clipped to [-1, 1]
+    assert np.all(obs[54:60] == 1.0)

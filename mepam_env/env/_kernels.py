@@ -84,3 +84,17 @@ def fill_plucker_obs(o, plucker, q, qd, b_hat, rot_hat, twist_hat, wrench_d, las
             o[j] = low[j]
         elif o[j] > high[j]:
             o[j] = high[j]
+
+
+@njit(cache=True)
+def clip_action(action, out):
+    """out (6,) float64 = action clipped to [-1, 1]; False if action has not 6 finite entries."""
+    if action.size != 6:
+        return False
+    flat = action.ravel()
+    for k in range(6):
+        x = float(flat[k])
+        if not math.isfinite(x):
+            return False
+        out[k] = -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
+    return True

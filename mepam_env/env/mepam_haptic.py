@@ -21,7 +21,7 @@ from ..sim import DEFAULT_HAND, HandParams, MEPaMSim
 from ..vision.camera import DEFAULT_CAMERA, PinholeCamera
 from .observations import (OBS_MODES, PLUCKER_HIGH, PLUCKER_LOW, PLUCKER_SIZE, PLUCKER_SLICES, PROPRIO_START,
                            STATE_HIGH, STATE_LOW, STATE_SIZE, STATE_SLICES, observation_space)
-from ._kernels import TILT, WORKSPACE, fill_plucker_obs
+from ._kernels import TILT, WORKSPACE, clip_action, fill_plucker_obs
 from .physics import DevicePhysics
 from .rewards import RewardConfig
 from .task import TRAIN_PROFILES, Scenario, with_user_arm
@@ -140,7 +140,7 @@ class MEPaMHapticEnv(gym.Env):
         workspace_radius_m: float = 0.08,
         max_tilt_rad: float = 0.8,
         max_condition: float = 150.0,
-        condition_check_steps: int = 10,
+        condition_check_steps: int = 20,
         estimator_timeout_s: float = 0.05,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (640, 480),
@@ -209,6 +209,7 @@ class MEPaMHapticEnv(gym.Env):
         self._centroid_local = self.params.centroid_local()
         self._cos_max_tilt = math.cos(max_tilt_rad)
         self._last_action = np.zeros(6)
+        self._action = np.zeros(6)
         self._wrench_desired = np.zeros(6)
         self._twist_hat = self.controller.twist_hat  # updated in place by the controller
         self._image = np.zeros((self.image_size[1], self.image_size[0], 3), np.uint8)
@@ -244,7 +245,9 @@ class MEPaMHapticEnv(gym.Env):
         return obs, self._info(truth, self.physics.felt_wrench(), np.zeros(6), None, {})
 
     def step(self, action):
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(6), -1.0, 1.0)
+        a = self._action
+        if not clip_action(np.asarray(action), a):
+            raise ValueError(f"action must be 6 finite numbers in [-1, 1], got {action!r}")
         phys, src, ctrl = self.physics, self.source, self.controller
         q, qd = phys.actuator_state()
         b_hat = src.vertices
@@ -259,7 +262,7 @@ class MEPaMHapticEnv(gym.Env):
         else:
             out = ctrl.torques(q, b_hat, None, scaled, gravity=False)
         self.scenario.apply(self._t, self.sim)
-        self.sim.step(out.tau_nm, self.n_substeps)
+        self.sim.step_clipped(out.tau_nm, self.n_substeps)
         self._t += self.dt
         self._steps += 1
         self._last_action[:] = a
@@ -268,7 +271,7 @@ class MEPaMHapticEnv(gym.Env):
             phys.clear_warnings()
             self.sim.set_pose(home_pose(self.params))
         truth = phys.true_pose()
-        src.update(self._t, truth, phys.actuator_state()[0], self.sim)
+        src.update(self._t, truth, phys.encoder_angles_view(), self.sim)
         self._capture_image()
         c = self._cfg
         flags, ep, er = phys.true_state(src.vertices, src.rotation, self._home_centroid, c["workspace_radius_m"],
@@ -281,7 +284,7 @@ class MEPaMHapticEnv(gym.Env):
         truncated = (not terminated) and self._steps >= self.max_steps
         obs = self._observation(truth)
         info = self._info(truth, self._felt.copy(), ideal, out, terms, ep, er)
-        info["termination"] = ",".join(reasons)
+        info["termination"] = ",".join(reasons) if reasons else ""
         info["physics_diverged"] = diverged
         return obs, terms["reward"], terminated, truncated, info
 
@@ -339,7 +342,7 @@ class MEPaMHapticEnv(gym.Env):
         info = {
             "pose_true": truth, "pose_estimate": est, "estimation_error_m": ep, "estimation_error_rad": er,
             "estimate_ok": bool(src.ok), "wrench_desired": self._wrench_desired.copy(),
-            "wrench_ideal": np.asarray(ideal, dtype=np.float64).copy(), "wrench_felt": felt,
+            "wrench_ideal": np.asarray(ideal, dtype=np.float64), "wrench_felt": felt,
             "torques": np.zeros(6) if out is None else out.tau_nm.copy(),
             "saturation": 0.0 if out is None else self.controller.n_saturated / 6.0,
             "task": self.scenario.task_name, "profile": self.scenario.profile_name, "time_s": self._t,

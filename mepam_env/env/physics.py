@@ -75,6 +75,10 @@ class DevicePhysics:
         d = self.data
         return d.actuator_length[self._act].copy(), d.actuator_velocity[self._act].copy()
 
+    def encoder_angles_view(self) -> np.ndarray:
+        """Encoder angles (6,) as a read-only view when possible (valid until the next step)."""
+        return self._q if self._q is not None else self.actuator_state()[0]
+
     def diverged(self) -> bool:
         """True when MuJoCo flagged a bad qpos, qvel or qacc since the last :meth:`clear_warnings`
         (MuJoCo then resets the state itself, so nothing non-finite reaches the caller)."""

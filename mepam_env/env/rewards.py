@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -38,10 +39,19 @@ class RewardConfig:
                 raise ValueError(f"RewardConfig.{name} must be > 0, got {getattr(self, name)!r}")
 
     def terms(self, felt: np.ndarray, ideal: np.ndarray, action: np.ndarray) -> dict[str, float]:
-        e = felt - ideal
-        ef = float(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) / self.force_scale_n ** 2
-        em = float(e[3] * e[3] + e[4] * e[4] + e[5] * e[5]) / self.moment_scale_nm ** 2
-        rt = -self.w_transparency * (ef + em)
-        ra = -self.w_action * float(action @ action)
-        return {"reward_transparency": rt, "reward_action": ra, "force_error_n": math.sqrt(ef) * self.force_scale_n,
-                "moment_error_nm": math.sqrt(em) * self.moment_scale_nm, "reward": rt + ra}
+        rt, ra, fe, me = _terms(felt, ideal, action, self.w_transparency, self.w_action, self.force_scale_n,
+                                self.moment_scale_nm)
+        return {"reward_transparency": rt, "reward_action": ra, "force_error_n": fe, "moment_error_nm": me,
+                "reward": rt + ra}
+
+
+@njit(cache=True)
+def _terms(felt, ideal, action, w_t, w_a, force_scale, moment_scale):
+    ef = em = aa = 0.0
+    for k in range(3):
+        ef += (felt[k] - ideal[k]) ** 2
+        em += (felt[3 + k] - ideal[3 + k]) ** 2
+    for k in range(action.shape[0]):
+        aa += action[k] * action[k]
+    rt = -w_t * (ef / force_scale ** 2 + em / moment_scale ** 2)
+    return rt, -w_a * aa, math.sqrt(ef), math.sqrt(em)

@@ -268,6 +268,18 @@ class MEPaMSim:
             self._update_hand_forces()
             mujoco.mj_step2(m, d)
 
+    def step_clipped(self, torques: np.ndarray, n: int = 1) -> None:
+        """:meth:`step` for torques already within the motor limits (float64 (6,)): the
+        control loop's fast path, no validation."""
+        self._ctrl[:] = torques
+        if self._ctrl_scatter is not None:
+            self.data.ctrl[self._ctrl_scatter] = self._ctrl
+        m, d = self.model, self.data
+        for _ in range(n):
+            mujoco.mj_step1(m, d)
+            self._update_hand_forces()
+            mujoco.mj_step2(m, d)
+
     def pd_torques(self, q_ref, qd_ref, kp: float, kd: float) -> np.ndarray:
         """``kp (q_ref - q) + kd (qd_ref - qd)`` (N m) on the motor angles: a servo for scripted motions."""
         q, qd = self.actuator_angles(), self.actuator_velocities()
