@@ -104,8 +104,15 @@ class MEPaMHapticEnv(gym.Env):
     | ``extraction_size`` | (640, 480) | (width, height) rendered for ``vision_image`` |
     | ``reward`` | ``RewardConfig()`` | weights and scales of the reward terms |
     | ``episode_length_s`` | 2.0 | time limit |
-    | ``gravity_compensation`` | True | add the gravity model's torques |
+    | ``gravity_compensation`` | True | add the gravity model's torques (exact, :mod:`mepam_env.control.gravity`) |
+    | ``residual_force_n``, ``residual_moment_nm`` | 2.0, 0.1 | action scale in ``residual`` mode (N, N m) |
+    | ``max_force_n``, ``max_moment_nm`` | 10.0, 0.5 | action scale in ``wrench`` mode (N, N m) |
+    | ``reset_noise_m``, ``reset_noise_rad`` | 0.005, 0.05 | start centroid (per axis) and yaw perturbation |
+    | ``workspace_radius_m``, ``max_tilt_rad`` | 0.08, 0.8 | workspace termination (centroid from home, tilt of k) |
+    | ``max_condition``, ``condition_check_steps`` | 150, 20 | singularity termination: cond(J_S), cond(J_P) limit, checked every N steps |
+    | ``estimator_timeout_s`` | 0.05 | terminate when the estimator fails for longer |
     | ``render_mode`` | None | ``"rgb_array"``: outside view (``render(camera="leg_camera")``: the camera) |
+    | ``render_size`` | (640, 480) | (width, height) of ``render()`` |
     | ``params``, ``camera``, ``hand`` | paper | device, camera and hand parameters |
 
     ## Version History
