@@ -17,6 +17,10 @@
 #   a 0.1 N m moment residual mostly injected noise (moment RMSE x6).
 # * vec_env dummy: on the 2-core machine 2 envs in one process stepped faster than SubprocVecEnv
 #   (IPC per 1 ms step); use --set vec_env=subproc with more cores.
+# * residual_gate: contact: the residual acts only where F_d(X_hat) != 0. Ungated, the policy
+#   added ~0.5 N in free motion (held-out 'paper', where the zero residual is ~1 mN) and 2x the
+#   error in light contact ('constant'); pooled over the held-out set it was 0.96 +- 0.07 of the
+#   zero residual (3 seeds), 0.95 +- 0.05 with a 10x action penalty; gated: 0.78 +- 0.03.
 # * 300k steps with a linearly decaying learning rate: with a constant 3e-4 the return peaked at
 #   ~250-300k steps and then got worse (3 seeds, 600k steps).
 # Result (3 seeds x 300k steps, ~5.5 min each with 3 runs side by side on 2 cores; held-out
@@ -34,6 +38,7 @@ env_id: MEPaM-Haptic-v0
 env_kwargs:
   obs_mode: plucker
   action_mode: residual
+  residual_gate: contact
   pose_source: vision
   noise: paper
   task: wall

@@ -209,3 +209,16 @@ def test_bad_actions_raise_naming_the_action():
             env.step(bad)
     obs, *_ = env.step(np.full(6, 5.0))  # out of range is clipped to [-1, 1]
     assert np.all(obs[54:60] == 1.0)
+
+
+def test_contact_gated_residual_is_exactly_zero_in_free_space():
+    gated = MEPaMHapticEnv(residual_gate="contact", task="free", pose_source="oracle")
+    plain = MEPaMHapticEnv(task="free", pose_source="oracle")
+    gated.reset(seed=0)
+    plain.reset(seed=0)
+    for _ in range(50):
+        *_, ig = gated.step(np.ones(6, np.float32))
+        *_, ip = plain.step(np.zeros(6, np.float32))
+        np.testing.assert_array_equal(ig["torques"], ip["torques"])
+    with pytest.raises(ValueError, match="residual_gate"):
+        MEPaMHapticEnv(residual_gate="sometimes")

@@ -105,6 +105,7 @@ class MEPaMHapticEnv(gym.Env):
     | ``reward`` | ``RewardConfig()`` | weights and scales of the reward terms |
     | ``episode_length_s`` | 2.0 | time limit |
     | ``gravity_compensation`` | True | add the gravity model's torques (exact, :mod:`mepam_env.control.gravity`) |
+    | ``residual_gate`` | ``"none"`` | ``"contact"``: the residual acts only where F_d(X_hat) != 0 |
     | ``residual_force_n``, ``residual_moment_nm`` | 2.0, 0.1 | action scale in ``residual`` mode (N, N m) |
     | ``max_force_n``, ``max_moment_nm`` | 10.0, 0.5 | action scale in ``wrench`` mode (N, N m) |
     | ``reset_noise_m``, ``reset_noise_rad`` | 0.005, 0.05 | start centroid (per axis) and yaw perturbation |
@@ -138,6 +139,7 @@ class MEPaMHapticEnv(gym.Env):
         reward: RewardConfig | dict | None = None,
         episode_length_s: float = 2.0,
         gravity_compensation: bool = True,
+        residual_gate: str = "none",
         residual_force_n: float = 2.0,
         residual_moment_nm: float = 0.1,
         max_force_n: float = 10.0,
@@ -161,6 +163,8 @@ class MEPaMHapticEnv(gym.Env):
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
         if pose_source not in POSE_SOURCES:
             raise ValueError(f"pose_source must be one of {POSE_SOURCES}, got {pose_source!r}")
+        if residual_gate not in ("none", "contact"):
+            raise ValueError(f"residual_gate must be 'none' or 'contact', got {residual_gate!r}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         for name, v in (("episode_length_s", episode_length_s), ("residual_force_n", residual_force_n),
@@ -180,6 +184,7 @@ class MEPaMHapticEnv(gym.Env):
         self.params = params or DEFAULT_PARAMS
         self.camera = camera or DEFAULT_CAMERA
         self.obs_mode, self.action_mode, self.render_mode = obs_mode, action_mode, render_mode
+        self.residual_gate = residual_gate
         self.image_size = (int(image_size[0]), int(image_size[1]))
         self.render_size = (int(render_size[0]), int(render_size[1]))
         self.sim = MEPaMSim(self.params, self.camera, with_user_arm(hand or DEFAULT_HAND))
@@ -263,6 +268,8 @@ class MEPaMHapticEnv(gym.Env):
         self._wrench_desired[:] = fd
         scaled = a * self._action_scale
         if self.action_mode == "residual":
+            if self.residual_gate == "contact" and not fd.any():
+                scaled[:] = 0.0  # free space at X_hat: render F_d = 0 exactly
             out = ctrl.torques(q, b_hat, fd + scaled)
         elif self.action_mode == "wrench":
             out = ctrl.torques(q, b_hat, scaled)

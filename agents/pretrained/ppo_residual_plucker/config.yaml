@@ -16,6 +16,7 @@ env_kwargs:
   residual_force_n: 2.0
   residual_moment_nm: 0.02
   episode_length_s: 2.0
+  residual_gate: contact
 policy: MlpPolicy
 policy_kwargs:
   net_arch:
@@ -39,4 +40,4 @@ tensorboard: true
 progress_bar: false
 device: cpu
 torch_threads: 1
-verbose: 0
+verbose: 1
