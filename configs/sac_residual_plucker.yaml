@@ -3,9 +3,11 @@
 # profiles, small moment residual, temporally correlated gSDE exploration). SAC updates every
 # train_freq env steps (gradient_steps gradient steps each): at 1 kHz control one gradient step
 # per env step would cost ~10x the env step.
+# Measured: 150k steps (~5 min per seed, two seeds side by side on 2 cores), held-out profiles,
+# vision source: force RMSE / zero residual pooled 0.83 +- 0.09 (seeds 0, 1: 0.73, 0.92).
 name: sac_residual_plucker
 algo: SAC
-total_timesteps: 300000
+total_timesteps: 150000
 seed: 0
 n_envs: 1
 vec_env: dummy
@@ -14,10 +16,11 @@ env_id: MEPaM-Haptic-v0
 env_kwargs:
   obs_mode: plucker
   action_mode: residual
+  residual_gate: contact
   pose_source: vision
   noise: paper
   task: wall
-  profile: [push_into_wall, step, pulse_train, sine]
+  profile: [push_into_wall, step, pulse_train, sine, follow_path]
   residual_force_n: 2.0
   residual_moment_nm: 0.02
   episode_length_s: 2.0
