@@ -3,9 +3,11 @@
 # X_hat still comes from the vision pose source; the policy sees the raw image instead of the
 # Plücker coordinates. Rendering the image at the camera rate makes this ~3-5x slower per step
 # than the plucker configs.
+# Measured: 120k steps (692 s, one seed), held-out profiles, vision source, 3 episodes each:
+# force RMSE / zero residual ramp 0.69, chirp 0.93, constant 1.00, paper 1.00, pooled ~0.78.
 name: ppo_residual_image
 algo: PPO
-total_timesteps: 500000
+total_timesteps: 120000
 seed: 0
 n_envs: 2
 vec_env: subproc
@@ -15,6 +17,9 @@ env_kwargs:
   obs_mode: image
   image_size: [96, 72]
   action_mode: residual
+  residual_gate: contact
+  residual_moment_nm: 0.02
+  profile: [push_into_wall, step, pulse_train, sine, follow_path]
   pose_source: vision
   noise: paper
   task: wall
