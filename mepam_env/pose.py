@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._rotation import rotation_angle
 from .params import DEFAULT_PARAMS, MEPaMParams
 
 
@@ -38,11 +39,8 @@ def euler_zyx(rotation: np.ndarray) -> np.ndarray:
 
 
 def rotation_angle_rad(r_a: np.ndarray, r_b: np.ndarray) -> float:
-    """Geodesic angle of ``r_a^T r_b`` (rad), robust near 0 and pi."""
-    d = np.asarray(r_a).T @ np.asarray(r_b)
-    s = 0.5 * math.sqrt((d[2, 1] - d[1, 2]) ** 2 + (d[0, 2] - d[2, 0]) ** 2 + (d[1, 0] - d[0, 1]) ** 2)
-    c = 0.5 * (d[0, 0] + d[1, 1] + d[2, 2] - 1.0)
-    return math.atan2(s, c)
+    """Geodesic angle of ``r_a^T r_b`` (rad), robust near 0 and pi (:func:`mepam_env._rotation.rotation_angle`)."""
+    return float(rotation_angle(np.asarray(r_a, dtype=np.float64), np.asarray(r_b, dtype=np.float64)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,12 +71,16 @@ class Pose:
 
     # ---- constructors -----------------------------------------------------
     @classmethod
-    def _trusted(cls, position: np.ndarray, rotation: np.ndarray) -> "Pose":
-        """Internal fast path for arrays computed by the kernels (no validation, no copy)."""
+    def unchecked(cls, position: np.ndarray, rotation: np.ndarray) -> "Pose":
+        """Fast path for float64 arrays already known to be valid (a (3,) position and a
+        rotation computed by the kernels): no validation, no copy, so pass arrays that
+        are not modified afterwards."""
         obj = object.__new__(cls)
         object.__setattr__(obj, "position", position)
         object.__setattr__(obj, "rotation", rotation)
         return obj
+
+    _trusted = unchecked  # the former name, kept for code written against 0.1
 
     @classmethod
     def from_euler(cls, position, phi_rad: float, theta_rad: float, psi_rad: float) -> "Pose":

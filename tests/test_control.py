@@ -4,7 +4,6 @@ import numpy as np
 
 from mepam_env import MEPaMParams
 from mepam_env.control import GravityModel, HapticController, make_pose_source
-from mepam_env.env.physics import DevicePhysics
 from mepam_env.kinematics import home_pose, inverse_kinematics, sample_workspace_poses, torques_from_wrench
 from mepam_env.sim import MEPaMSim
 from mepam_env.vision.camera import DEFAULT_CAMERA
@@ -16,7 +15,7 @@ def test_gravity_model_equals_the_simulators_static_torques():
     """Every B_i sits at the height of A_i, so gravity depends on q only; the model must equal
     MuJoCo's exact static solution (least squares over the closed loops) to rounding."""
     sim = MEPaMSim(P)
-    model = DevicePhysics(sim).gravity_model()
+    model = GravityModel.from_physics(sim.physics)
     for pose in sample_workspace_poses(np.random.default_rng(3), 8, P):
         q = sim.set_pose(pose)
         exact = sim.static_torques()

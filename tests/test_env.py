@@ -157,7 +157,7 @@ def test_filtered_and_fused_sources_beat_raw_vision():
 
 def test_compiled_bookkeeping_matches_the_layout_and_reference_functions():
     from mepam_env.env._kernels import fill_plucker_obs
-    from mepam_env.env.observations import PLUCKER_HIGH, PLUCKER_LOW, PLUCKER_SIZE, PLUCKER_SLICES as S
+    from mepam_env.env.observations import PLUCKER_HIGH, PLUCKER_LOW, PLUCKER_OFFSETS, PLUCKER_SIZE, PLUCKER_SLICES as S
 
     rng = np.random.default_rng(0)
     fields = dict(plucker=rng.uniform(0, 1, (3, 7)), q=rng.normal(size=6), qd=rng.normal(size=6),
@@ -165,7 +165,7 @@ def test_compiled_bookkeeping_matches_the_layout_and_reference_functions():
                   tw=rng.normal(size=6), wd=rng.normal(size=6), a=rng.uniform(-1, 1, 6))
     o = np.zeros(PLUCKER_SIZE, np.float32)
     fill_plucker_obs(o, fields["plucker"], fields["q"], fields["qd"], fields["b"], fields["rot"], fields["tw"],
-                     fields["wd"], fields["a"], True, 0.25, PLUCKER_LOW, PLUCKER_HIGH)
+                     fields["wd"], fields["a"], True, 0.25, PLUCKER_OFFSETS, PLUCKER_LOW, PLUCKER_HIGH)
     f32 = lambda x: np.asarray(x, np.float32).reshape(-1)  # noqa: E731
     np.testing.assert_array_equal(o[S["plucker"]], f32(fields["plucker"]))
     np.testing.assert_array_equal(o[S["q"]], f32(fields["q"]))

@@ -70,7 +70,7 @@ class HapticController:
         self.n_saturated = KK.haptic_torques(
             self._j, vertices_hat, wrench_centroid if wrench_centroid is not None else self._zero6, use_j,
             extra_tau_nm if extra_tau_nm is not None else self._zero6,
-            g._coef if g is not None else self._zero6, g._inv_k if g is not None else self._zero6,
+            g.motor_coef_nm if g is not None else self._zero6, g.inv_belt_ratio if g is not None else self._zero6,
             q, self.limit_nm, o.tau_unclipped_nm, o.tau_nm, o.saturated)
         o.ok = self.jacobian_ok
         return o

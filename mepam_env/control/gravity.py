@@ -53,15 +53,26 @@ class GravityModel:
         end = p.link_mass_kg + p.sleeve_mass_kg + p.platform_mass_kg / 3.0
         return cls.from_masses(p, p.arm_a_mass_kg, p.arm_a_length_m / 2, p.arm_b_mass_kg, p.arm_b_length_m / 2, end)
 
+    @classmethod
+    def from_physics(cls, physics) -> "GravityModel":
+        """Exact model of a compiled MuJoCo model: the body masses and centres of mass that
+        :meth:`mepam_env.sim.physics.Physics.gravity_masses` reads."""
+        return cls.from_masses(physics.params, *physics.gravity_masses())
+
     def __post_init__(self) -> None:
         ka, kb = self.belt_ratio_a, self.belt_ratio_b
-        # interleaved per motor [q1a, q1b, ...]: tau = coef / k * cos(q / k)
-        object.__setattr__(self, "_inv_k", np.array([1.0 / ka, 1.0 / kb] * 3))
-        object.__setattr__(self, "_coef", np.ravel(np.column_stack([self.coef_a_nm, self.coef_b_nm])) * self._inv_k)
+        # interleaved per motor [q1a, q1b, ...]: tau = motor_coef_nm * cos(q * inv_belt_ratio)
+        inv_k = np.array([1.0 / ka, 1.0 / kb] * 3)
+        inv_k.setflags(write=False)
+        coef = np.ravel(np.column_stack([self.coef_a_nm, self.coef_b_nm])) * inv_k
+        coef.setflags(write=False)
+        object.__setattr__(self, "inv_belt_ratio", inv_k)
+        object.__setattr__(self, "motor_coef_nm", coef)
 
     def torques(self, q) -> np.ndarray:
-        """Motor torques (6,) N m that hold the device still against gravity at angles q."""
-        return self._coef * np.cos(np.asarray(q) * self._inv_k)
+        """Motor torques (6,) N m that hold the device still against gravity at angles q:
+        ``motor_coef_nm * cos(q * inv_belt_ratio)`` (both (6,), per motor, read-only)."""
+        return self.motor_coef_nm * np.cos(np.asarray(q) * self.inv_belt_ratio)
 
     def potential_j(self, q) -> float:
         """V(q) up to a constant (J): ``sum G_a sin(thA) + G_b sin(thB)``."""

@@ -11,18 +11,17 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from ..control import POSE_SOURCES, HapticController, make_pose_source
+from ..control import POSE_SOURCES, GravityModel, HapticController, make_pose_source
 from ..kinematics import _kernels as KK
-from ..kinematics.inverse import inverse_kinematics
-from ..kinematics.workspace import home_pose
+from ..kinematics.home import home_centroid, home_pose
 from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose, rotation_angle_rad
 from ..sim import DEFAULT_HAND, HandParams, MEPaMSim
+from ..sim.physics import TILT, WORKSPACE, Physics
 from ..vision.camera import DEFAULT_CAMERA, PinholeCamera
-from .observations import (OBS_MODES, PLUCKER_HIGH, PLUCKER_LOW, PLUCKER_SIZE, PLUCKER_SLICES, PROPRIO_START,
+from .observations import (OBS_MODES, PLUCKER_HIGH, PLUCKER_LOW, PLUCKER_OFFSETS, PLUCKER_SIZE, PROPRIO_START,
                            STATE_HIGH, STATE_LOW, STATE_SIZE, STATE_SLICES, observation_space)
-from ._kernels import TILT, WORKSPACE, clip_action, fill_plucker_obs
-from .physics import DevicePhysics
+from ._kernels import clip_action, fill_plucker_obs
 from .rewards import RewardConfig
 from .task import TRAIN_PROFILES, Scenario, with_user_arm
 
@@ -188,7 +187,6 @@ class MEPaMHapticEnv(gym.Env):
         self.image_size = (int(image_size[0]), int(image_size[1]))
         self.render_size = (int(render_size[0]), int(render_size[1]))
         self.sim = MEPaMSim(self.params, self.camera, with_user_arm(hand or DEFAULT_HAND))
-        self.physics = DevicePhysics(self.sim)
         dt_phys = self.sim.model.opt.timestep
         n_sub = round(1.0 / (control_hz * dt_phys))
         if not (math.isfinite(control_hz) and control_hz > 0) or n_sub < 1 or abs(n_sub * dt_phys * control_hz - 1) > 1e-9:
@@ -198,7 +196,8 @@ class MEPaMHapticEnv(gym.Env):
         self.reward_config = reward if isinstance(reward, RewardConfig) else RewardConfig(**(reward or {}))
         self.source = make_pose_source(pose_source, self.params, self.camera, camera_hz, camera_latency_s,
                                        noise, extraction_size)
-        self.controller = HapticController(self.params, self.physics.gravity_model() if gravity_compensation else None)
+        self.controller = HapticController(self.params,
+                                           GravityModel.from_physics(self.physics) if gravity_compensation else None)
         self.scenario = Scenario(task, profile, self.params, self.dt)
         self._image_camera = self.camera.scaled(*self.image_size)
         self._image_period = 1.0 / camera_hz
@@ -216,7 +215,7 @@ class MEPaMHapticEnv(gym.Env):
                          workspace_radius_m=workspace_radius_m, max_tilt_rad=max_tilt_rad,
                          max_condition=max_condition, condition_check_steps=int(condition_check_steps),
                          estimator_timeout_s=estimator_timeout_s)
-        self._home_centroid = home_pose(self.params).centroid(self.params)
+        self._home_centroid = home_centroid(self.params)
         self._g = self.params.geometry_vector()
         self._centroid_local = self.params.centroid_local()
         self._cos_max_tilt = math.cos(max_tilt_rad)
@@ -229,6 +228,11 @@ class MEPaMHapticEnv(gym.Env):
         self._twist_true, self._felt, self._centroid_true = np.zeros(6), np.zeros(6), np.zeros(3)
         self._t = 0.0
         self._steps = 0
+
+    @property
+    def physics(self) -> Physics:
+        """Named read-only queries of the simulated device (``self.sim.physics``)."""
+        return self.sim.physics
 
     # ------------------------------------------------------------------ reset / step
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -247,12 +251,12 @@ class MEPaMHapticEnv(gym.Env):
         self._last_action[:] = 0.0
         self._wrench_desired[:] = 0.0
         self.controller.twist_hat[:] = 0.0
-        self.scenario.reset(rng, self.sim, q0, start.vertices(self.params))
+        self.scenario.reset(rng, self.physics, q0, start.vertices(self.params))
         self.source.reset(start, q0, 0.0, np.random.default_rng(rng.integers(2**63)), self.sim)
         self.scenario.apply(0.0, self.sim)
         mujoco.mj_forward(self.sim.model, self.sim.data)
         self._capture_image(force=True)
-        truth = self.physics.true_pose()
+        truth = self.physics.platform_pose()
         obs = self._observation(truth)
         return obs, self._info(truth, self.physics.felt_wrench(), np.zeros(6), None, {})
 
@@ -284,11 +288,11 @@ class MEPaMHapticEnv(gym.Env):
         if diverged:  # report, and put the device back at a valid pose so nothing downstream sees NaN
             phys.clear_warnings()
             self.sim.set_pose(home_pose(self.params))
-        truth = phys.true_pose()
+        truth = phys.platform_pose()
         src.update(self._t, truth, phys.encoder_angles_view(), self.sim)
         self._capture_image()
         c = self._cfg
-        flags, ep, er = phys.true_state(src.vertices, src.rotation, self._home_centroid, c["workspace_radius_m"],
+        flags, ep, er = phys.step_state(src.vertices, src.rotation, self._home_centroid, c["workspace_radius_m"],
                                         self._cos_max_tilt, self._twist_true, self._felt, self._centroid_true)
         tw = self._twist_true
         ideal = self.scenario.venv.wrench(self._centroid_true, tw[:3], truth.rotation, tw[3:])
@@ -335,15 +339,15 @@ class MEPaMHapticEnv(gym.Env):
             o[s["q"]], o[s["qd"]] = q, qd
             o[s["position"]] = truth.position
             o[s["rotation"]] = truth.rotation[:, :2].T.reshape(6)
-            o[s["twist"]] = self.physics.centroid_twist(truth)
-            o[s["hand_offset"]] = self.sim.hand_offset()
+            o[s["twist"]] = self.physics.centroid_twist()
+            o[s["hand_offset"]] = self.physics.hand_offset()
             o[s["wrench_desired"]], o[s["last_action"]] = self._wrench_desired, self._last_action
             return np.clip(o, STATE_LOW, STATE_HIGH, out=o)
         o = self._obs_buf
         src = self.source
         q, qd = self.physics.actuator_state()
         fill_plucker_obs(o, src.plucker, q, qd, src.vertices, src.rotation, self._twist_hat, self._wrench_desired,
-                         self._last_action, src.ok, src.age_s, PLUCKER_LOW, PLUCKER_HIGH)
+                         self._last_action, src.ok, src.age_s, PLUCKER_OFFSETS, PLUCKER_LOW, PLUCKER_HIGH)
         if self.obs_mode == "image":
             return {"image": self._image.copy(), "proprio": o[PROPRIO_START:].copy()}
         return o.copy()
@@ -367,7 +371,7 @@ class MEPaMHapticEnv(gym.Env):
         info.update(terms)
         return info
 
-    # ------------------------------------------------------------------ render / close / pickle
+    # ------------------------------------------------------------------ render / close
     def render(self, camera: str | None = None):
         if camera == "leg_camera":
             return self.sim.render_camera(*self.render_size)
@@ -379,23 +383,3 @@ class MEPaMHapticEnv(gym.Env):
         sim = self.__dict__.get("sim")
         if sim is not None:
             sim.close()
-
-    def __getstate__(self):
-        state = {k: v for k, v in self.__dict__.items() if k not in ("sim", "physics", "controller")}
-        # the whole MjData (it pickles): after mj_step its derived fields lag qpos by one step,
-        # so restoring only the integration state and calling mj_forward would not continue identically
-        state["_sim_data"] = (self.sim.data, self.sim._user_wrench.copy(), self.sim._anchor_vel.copy(), self.sim.hand)
-        return state
-
-    def __setstate__(self, state):
-        data, user_wrench, anchor_vel, hand = state.pop("_sim_data")
-        self.__dict__.update(state)
-        self.sim = MEPaMSim(self.params, self.camera, hand)
-        mujoco.mj_copyData(self.sim.data, self.sim.model, data)
-        self.sim._user_wrench[:] = user_wrench
-        self.sim._anchor_vel[:] = anchor_vel
-        self.physics = DevicePhysics(self.sim)
-        grav = self._kwargs.get("gravity_compensation", True)
-        self.controller = HapticController(self.params, self.physics.gravity_model() if grav else None)
-        self.controller.twist_hat[:] = self._twist_hat
-        self._twist_hat = self.controller.twist_hat

@@ -75,6 +75,9 @@ STATE_SLICES = field_slices(STATE_FIELDS)
 PLUCKER_LOW, PLUCKER_HIGH = field_bounds(PLUCKER_FIELDS)
 STATE_LOW, STATE_HIGH = field_bounds(STATE_FIELDS)
 PLUCKER_SIZE = len(PLUCKER_LOW)
+PLUCKER_OFFSETS = np.array([PLUCKER_SLICES[name].start for name, _, _ in PLUCKER_FIELDS], dtype=np.int64)
+"""Start index of each ``PLUCKER_FIELDS`` entry, in its order (the layout the observation kernel fills)."""
+PLUCKER_OFFSETS.setflags(write=False)
 STATE_SIZE = len(STATE_LOW)
 PROPRIO_START = PLUCKER_SLICES["q"].start
 

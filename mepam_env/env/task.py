@@ -74,7 +74,9 @@ class Scenario:
             return make_profile(p, rng=rng)
         raise ValueError(f"profile must be a profile name, a Profile or a sequence of them, got {p!r}")
 
-    def reset(self, rng: np.random.Generator, sim, q0: np.ndarray, start_vertices: np.ndarray) -> None:
+    def reset(self, rng: np.random.Generator, physics, q0: np.ndarray, start_vertices: np.ndarray) -> None:
+        """Draw the episode's task and profile; ``physics`` (:class:`~mepam_env.sim.physics.Physics`)
+        gives the hand anchor's start position."""
         t = self._tasks[int(rng.integers(len(self._tasks)))] if len(self._tasks) > 1 else self._tasks[0]
         p = self._profiles[int(rng.integers(len(self._profiles)))] if len(self._profiles) > 1 else self._profiles[0]
         self.venv = self._make_task(t)
@@ -83,8 +85,7 @@ class Scenario:
         self.profile_name = p if isinstance(p, str) else type(p).__name__
         self._q0 = np.array(q0, dtype=np.float64)
         self._paper_b = np.array(start_vertices, dtype=np.float64)
-        self._anchor0 = sim.data.mocap_pos[sim._anchor_mocap].copy()
-        self._anchor_offset = self._anchor0 - start_vertices.mean(axis=0)  # hand centre vs platform centroid
+        self._anchor_offset = physics.hand_anchor_position() - start_vertices.mean(axis=0)  # hand centre vs platform centroid
         self._g = self.params.geometry_vector()
         self._b = np.empty((3, 3))
         self._rot = np.empty((3, 3))

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _validate as _v
-from .env_base import _IDENTITY, _ZERO6, HOME_CENTROID_M, VirtualEnv, _contact
+from .env_base import IDENTITY_ROTATION, ZERO_WRENCH, HOME_CENTROID_M, VirtualEnv, contact_wrench
 
 _HX, _HY, _HZ = (float(c) for c in HOME_CENTROID_M)
 
@@ -52,8 +52,8 @@ class PlaneWall(VirtualEnv):
         n = self.normal
         d = self._offset - (p[0] * n[0] + p[1] * n[1] + p[2] * n[2])
         if d <= 0.0:
-            return _ZERO6
-        return _contact(self.stiffness_n_per_m, self.damping_ns_per_m, d, n, v)
+            return ZERO_WRENCH
+        return contact_wrench(self.stiffness_n_per_m, self.damping_ns_per_m, d, n, v)
 
     def _potential(self, p, rotation) -> float:
         return 0.5 * self.stiffness_n_per_m * self._penetration(p) ** 2
@@ -108,8 +108,8 @@ class Sphere(VirtualEnv):
     def _wrench(self, p, v, rotation, w) -> tuple:
         d, n = self._depth_normal(p)
         if d <= 0.0:
-            return _ZERO6
-        return _contact(self.stiffness_n_per_m, self.damping_ns_per_m, d, n, v)
+            return ZERO_WRENCH
+        return contact_wrench(self.stiffness_n_per_m, self.damping_ns_per_m, d, n, v)
 
     def _potential(self, p, rotation) -> float:
         return 0.5 * self.stiffness_n_per_m * self._penetration(p) ** 2
@@ -132,7 +132,7 @@ class Box(VirtualEnv):
     half_extents_m: tuple = (0.03, 0.03, 0.02)
     stiffness_n_per_m: float = 2000.0
     damping_ns_per_m: float = 2.0
-    rotation: tuple = _IDENTITY
+    rotation: tuple = IDENTITY_ROTATION
     inside: bool = False
 
     def __post_init__(self) -> None:
@@ -177,13 +177,13 @@ class Box(VirtualEnv):
     def _wrench(self, p, v, rotation, w) -> tuple:
         faces = self._faces(p)
         if not faces:
-            return _ZERO6
+            return ZERO_WRENCH
         k, b = self.stiffness_n_per_m, self.damping_ns_per_m
         if len(faces) == 1:
-            return _contact(k, b, faces[0][0], faces[0][1], v)
+            return contact_wrench(k, b, faces[0][0], faces[0][1], v)
         fx = fy = fz = 0.0
         for d, n in faces:
-            f = _contact(k, b, d, n, v)
+            f = contact_wrench(k, b, d, n, v)
             fx, fy, fz = fx + f[0], fy + f[1], fz + f[2]
         return (fx, fy, fz, 0.0, 0.0, 0.0)
 

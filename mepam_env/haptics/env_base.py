@@ -44,23 +44,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kinematics.home import home_centroid, home_pose
 from ..params import DEFAULT_PARAMS
-from ..pose import Pose
 from . import _validate as _v
 
 DEFAULT_CONTROL_DT_S = 1.0e-3
 """Control period of the haptic loop (1 kHz)."""
 PASSIVITY_MARGIN = 2.0
 """Default contact damping = ``PASSIVITY_MARGIN * K T / 2``."""
-HOME_ROTATION = Pose.from_vector([0.0, 0.0, 0.180, -math.pi / 4, 0.0, 0.0]).rotation
-"""Platform orientation at the paper's initial pose ``X_d0``."""
-HOME_CENTROID_M = Pose.from_vector([0.0, 0.0, 0.180, -math.pi / 4, 0.0, 0.0]).centroid(DEFAULT_PARAMS)
+HOME_ROTATION = home_pose().rotation
+"""Platform orientation at the paper's initial pose ``X_d0`` (:mod:`mepam_env.kinematics.home`)."""
+HOME_CENTROID_M = home_centroid(DEFAULT_PARAMS)
 """Platform centroid at ``X_d0`` in F0, about (0.0558, -0.0149, 0.18) m (read-only)."""
-HOME_CENTROID_M.setflags(write=False)
 
-_ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+ZERO_WRENCH = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 _ZERO3 = [0.0, 0.0, 0.0]
-_IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+IDENTITY_ROTATION = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
 
 def passivity_min_damping(stiffness_n_per_m: float, dt_s: float = DEFAULT_CONTROL_DT_S) -> float:
@@ -88,11 +87,11 @@ def _l3(a) -> list:
     return out
 
 
-def _contact(k: float, b: float, d: float, n, v) -> tuple:
+def contact_wrench(k: float, b: float, d: float, n, v) -> tuple:
     """Unilateral spring-damper force ``max(0, K d - b v.n) n`` as a 6-tuple."""
     f = k * d - b * (v[0] * n[0] + v[1] * n[1] + v[2] * n[2])
     if f <= 0.0:
-        return _ZERO6
+        return ZERO_WRENCH
     return (f * n[0], f * n[1], f * n[2], 0.0, 0.0, 0.0)
 
 
@@ -128,7 +127,7 @@ class VirtualEnv:
 
     # -- subclass hooks: p, v, w are lists of 3 floats, rotation as given --
     def _wrench(self, p, v, rotation, w) -> tuple:
-        return _ZERO6
+        return ZERO_WRENCH
 
     def _penetration(self, p) -> float:
         return 0.0

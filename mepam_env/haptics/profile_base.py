@@ -16,7 +16,7 @@ from . import _validate as _v
 PAPER_ACTUATOR_GAINS = (0.001, 0.001, 0.001, 0.1, 0.05, 0.01)
 """Paper section IV: ``q_dot = k sin t`` (rad/s) for ``[q1a, q1b, q2a, q2b, q3a, q3b]``."""
 
-_Z3 = (0.0, 0.0, 0.0)
+ZERO3 = (0.0, 0.0, 0.0)
 
 
 def paper_actuator_trajectory(t_s: float, gains=PAPER_ACTUATOR_GAINS, omega_rad_s: float = 1.0):
@@ -52,11 +52,11 @@ class Profile:
 
 
 @dataclass(frozen=True)
-class _Shaped(Profile):
+class ShapedProfile(Profile):
     """``force = s(t) force_n``, ``moment = s(t) moment_nm`` (plus ``offset_n`` where defined)."""
 
     force_n: tuple = (0.0, 0.0, -1.0)
-    moment_nm: tuple = _Z3
+    moment_nm: tuple = ZERO3
 
     def __post_init__(self) -> None:
         o = type(self).__name__
@@ -73,7 +73,7 @@ class _Shaped(Profile):
     def command(self, t_s: float) -> HandCommand:
         s = self._shape(float(t_s))
         f, m = self.force_n, self.moment_nm
-        off = getattr(self, "offset_n", _Z3)
+        off = getattr(self, "offset_n", ZERO3)
         return HandCommand(np.array([off[0] + s * f[0], off[1] + s * f[1], off[2] + s * f[2]]),
                            np.array([s * m[0], s * m[1], s * m[2]]), None)
 

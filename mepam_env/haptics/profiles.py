@@ -28,17 +28,17 @@ from types import MappingProxyType
 import numpy as np
 
 from . import _validate as _v
-from .profile_base import _Z3, PAPER_ACTUATOR_GAINS, HandCommand, Profile, _Shaped, paper_actuator_trajectory
+from .profile_base import ZERO3, PAPER_ACTUATOR_GAINS, HandCommand, Profile, ShapedProfile, paper_actuator_trajectory
 from .profiles_ext import BandLimitedRandom, FollowPath, PaperTrajectory
 
 
 @dataclass(frozen=True)
-class ConstantForce(_Shaped):
+class ConstantForce(ShapedProfile):
     """Constant push ``force_n`` (default 1 N down)."""
 
 
 @dataclass(frozen=True)
-class Step(_Shaped):
+class Step(ShapedProfile):
     """Zero, then ``force_n`` from ``t_step_s`` on."""
 
     force_n: tuple = (0.0, 0.0, -2.0)
@@ -52,7 +52,7 @@ class Step(_Shaped):
 
 
 @dataclass(frozen=True)
-class Ramp(_Shaped):
+class Ramp(ShapedProfile):
     """Linear rise from 0 at ``t_start_s`` to ``force_n`` after ``duration_s``, then hold."""
 
     force_n: tuple = (0.0, 0.0, -3.0)
@@ -68,13 +68,13 @@ class Ramp(_Shaped):
 
 
 @dataclass(frozen=True)
-class Sine(_Shaped):
+class Sine(ShapedProfile):
     """``offset_n + force_n sin(2 pi f t + phase)`` (moment: ``moment_nm sin(...)``)."""
 
     force_n: tuple = (0.0, 0.0, 1.0)
     frequency_hz: float = 1.0
     phase_rad: float = 0.0
-    offset_n: tuple = _Z3
+    offset_n: tuple = ZERO3
 
     def _check(self, o):
         object.__setattr__(self, "frequency_hz", _v.positive(o, "frequency_hz", self.frequency_hz, "Hz"))
@@ -86,7 +86,7 @@ class Sine(_Shaped):
 
 
 @dataclass(frozen=True)
-class Chirp(_Shaped):
+class Chirp(ShapedProfile):
     """Linear sweep ``sin(2 pi (f0 t + (f1 - f0) t^2 / (2 D)))`` on ``[0, D]``, zero after ``D``.
 
     Instantaneous frequency ``f(t) = f0 + (f1 - f0) t / D`` (:meth:`instantaneous_frequency_hz`).
@@ -112,7 +112,7 @@ class Chirp(_Shaped):
 
 
 @dataclass(frozen=True)
-class PulseTrain(_Shaped):
+class PulseTrain(ShapedProfile):
     """``force_n`` during the first ``width_s`` of every ``period_s``, from ``t_start_s`` on; else 0."""
 
     force_n: tuple = (0.0, 0.0, -2.0)

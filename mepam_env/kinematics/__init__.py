@@ -17,12 +17,13 @@ from .velocity import (
     torques_from_wrench,
     wrench_at_b1,
 )
-from .workspace import HOME_POSE_VECTOR, WorkspaceBox, home_pose, sample_workspace_poses
+from .home import HOME_POSE_VECTOR, home_centroid, home_pose, home_vertices
+from .workspace import WorkspaceBox, sample_workspace_poses
 
 __all__ = [
     "AssemblyModes", "HOME_POSE_VECTOR", "JacobianMatrices", "KinematicsError", "MAX_CONDITION",
     "NoAssemblyModeError", "SingularityError", "UnreachablePoseError", "WorkspaceBox", "assembly_modes",
-    "forward_kinematics", "forward_kinematics_from_points", "home_pose", "inverse_kinematics", "jacobian",
+    "forward_kinematics", "forward_kinematics_from_points", "home_centroid", "home_pose", "home_vertices", "inverse_kinematics", "jacobian",
     "jacobian_matrices", "leg_points", "quartic_coefficients", "sample_workspace_poses", "sliding_lengths",
     "torques_from_wrench", "wrench_at_b1",
 ]

@@ -24,7 +24,7 @@ from ..pose import Pose
 from . import _kernels as K
 from .errors import NoAssemblyModeError
 from .inverse import leg_points
-from .workspace import home_vertices
+from .home import home_vertices
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,7 +49,7 @@ class AssemblyModes:
         for b in self.vertices:
             rot = np.empty((3, 3))
             K.rotation_from_vertices(b, rot)
-            out.append(Pose._trusted(b[0].copy(), rot))
+            out.append(Pose.unchecked(b[0].copy(), rot))
         return out
 
 

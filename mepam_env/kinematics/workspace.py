@@ -1,35 +1,17 @@
-"""Home pose and a seeded sampler of the device's working space."""
+"""A seeded sampler of the device's working space (around the home pose of :mod:`.home`)."""
 
 from __future__ import annotations
 
-import functools
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose
-
-HOME_POSE_VECTOR = (0.0, 0.0, 0.180, -math.pi / 4.0, 0.0, 0.0)
-"""The paper's initial pose X_d0 = [x, y, z, phi, theta, psi] (m, rad)."""
-
-
-def home_pose(params: MEPaMParams | None = None) -> Pose:
-    """The paper's X_d0: platform level at 0.18 m, turned -45 deg about z0."""
-    return _HOME
-
-
-_HOME = Pose.from_vector(HOME_POSE_VECTOR)
-
-
-@functools.lru_cache(maxsize=64)
-def home_vertices(params: MEPaMParams) -> np.ndarray:
-    """Vertices B_i (3, 3) of the home pose (read-only, cached): the working-mode reference."""
-    b = _HOME.vertices(params)
-    b.setflags(write=False)
-    return b
-
+from .errors import KinematicsError
+from .home import HOME_POSE_VECTOR, home_pose, home_vertices  # noqa: F401 (re-exported: the old home of these)
+from .inverse import inverse_kinematics
+from .velocity import jacobian_matrices
 
 @dataclass(frozen=True)
 class WorkspaceBox:
@@ -56,10 +38,6 @@ def sample_workspace_poses(
     rng: np.random.Generator, n: int, params: MEPaMParams | None = None, box: WorkspaceBox | None = None
 ) -> list[Pose]:
     """``n`` random reachable, well-conditioned poses (all randomness from ``rng``)."""
-    from .velocity import jacobian_matrices  # local: velocity imports forward, which imports us
-    from .inverse import inverse_kinematics
-    from .errors import KinematicsError
-
     if not isinstance(rng, np.random.Generator):
         raise ValueError("rng must be a numpy.random.Generator")
     if n < 0:

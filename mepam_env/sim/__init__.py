@@ -1,4 +1,5 @@
-"""MuJoCo simulation of the MEPaM: model builder, simulator, hand.
+"""MuJoCo simulation of the MEPaM: model builder (``model``), the simulator that drives and renders
+it (``simulator``), the one read layer over its state (``physics``), the user's hand (``hand``).
 
 >>> from mepam_env.sim import build_model, MEPaMSim, HandParams
 >>> sim = MEPaMSim()                       # at the home pose (paper's X_d0)
@@ -7,9 +8,10 @@
 
 from .hand import DEFAULT_HAND, HandParams
 from .model import DEFAULT_OPTIONS, SimOptions, build_model, build_spec, facet_sagitta_px
-from .simulator import ACTUATOR_NAMES, MEPaMSim
+from .physics import ACTUATOR_NAMES, Physics
+from .simulator import MEPaMSim
 
 __all__ = [
-    "ACTUATOR_NAMES", "DEFAULT_HAND", "DEFAULT_OPTIONS", "HandParams", "MEPaMSim", "SimOptions", "build_model",
+    "ACTUATOR_NAMES", "DEFAULT_HAND", "DEFAULT_OPTIONS", "HandParams", "MEPaMSim", "Physics", "SimOptions", "build_model",
     "build_spec", "facet_sagitta_px",
 ]

@@ -1,10 +1,18 @@
-"""Compiled per-step force of the user's arm on the hand (see ``MEPaMSim._update_hand_forces``)."""
+"""Compiled per-step kernels of the simulation: the user's arm on the hand, and the named
+state queries of :class:`~mepam_env.sim.physics.Physics` (centroid twist, felt wrench)."""
 
 from __future__ import annotations
 
 import math
 
 from numba import njit
+
+from .._rotation import rotation_angle
+
+WORKSPACE = 1
+"""``step_state`` flag: the centroid is outside the workspace sphere."""
+TILT = 2
+"""``step_state`` flag: the platform is tilted beyond the limit."""
 
 
 @njit(cache=True)
@@ -36,3 +44,47 @@ def hand_wrench(user, weight_n, k, c, kr, cr, anchor_pos, hand_pos, anchor_quat,
     rv = (ex * scale, ey * scale, ez * scale)
     for j in range(3):
         out[3 + j] += kr * rv[j] - cr * (vel6[j] - anchor_vel[j])
+
+
+@njit(cache=True)
+def centroid_twist(xpos, xmat, c_local, vel6, centroid_out, twist_out):
+    """Centroid ``xpos + xmat c_local`` (m) and its twist (v_c, omega) in F0.
+
+    ``vel6`` is MuJoCo's object velocity of the platform body (omega, v of its origin B_1),
+    F0: ``v_c = v + omega x (c - B_1)``.
+    """
+    for k in range(3):
+        centroid_out[k] = xpos[k] + xmat[k, 0] * c_local[0] + xmat[k, 1] * c_local[1] + xmat[k, 2] * c_local[2]
+    rx, ry, rz = centroid_out[0] - xpos[0], centroid_out[1] - xpos[1], centroid_out[2] - xpos[2]
+    w0, w1, w2 = vel6[0], vel6[1], vel6[2]
+    twist_out[0] = vel6[3] + w1 * rz - w2 * ry
+    twist_out[1] = vel6[4] + w2 * rx - w0 * rz
+    twist_out[2] = vel6[5] + w0 * ry - w1 * rx
+    twist_out[3], twist_out[4], twist_out[5] = w0, w1, w2
+
+
+@njit(cache=True)
+def felt_wrench(site_mat, f_site, t_site, out):
+    """(f, m) in F0 from the handle site's force and torque sensors (site frame)."""
+    for k in range(3):
+        out[k] = site_mat[k, 0] * f_site[0] + site_mat[k, 1] * f_site[1] + site_mat[k, 2] * f_site[2]
+        out[3 + k] = site_mat[k, 0] * t_site[0] + site_mat[k, 1] * t_site[1] + site_mat[k, 2] * t_site[2]
+
+
+@njit(cache=True)
+def step_state(xpos, xmat, c_local, vel6, site_mat, f_site, t_site, home_c, radius2, cos_tilt,
+               b_hat, rot_hat, twist_out, felt_out, centroid_out):
+    """One call per control step: true centroid and twist, felt wrench, termination flags
+    (``WORKSPACE | TILT``) and the estimation errors (m, rad) of ``(b_hat[0], rot_hat)``."""
+    centroid_twist(xpos, xmat, c_local, vel6, centroid_out, twist_out)
+    felt_wrench(site_mat, f_site, t_site, felt_out)
+    flags = 0
+    d2 = 0.0
+    for k in range(3):
+        d2 += (centroid_out[k] - home_c[k]) ** 2
+    if d2 > radius2:
+        flags |= WORKSPACE
+    if xmat[2, 2] < cos_tilt:
+        flags |= TILT
+    ep = math.sqrt((b_hat[0, 0] - xpos[0]) ** 2 + (b_hat[0, 1] - xpos[1]) ** 2 + (b_hat[0, 2] - xpos[2]) ** 2)
+    return flags, ep, rotation_angle(rot_hat, xmat)

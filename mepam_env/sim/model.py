@@ -87,7 +87,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..kinematics import home_pose as _kinematics_home_pose
+from ..kinematics.home import home_pose
 from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose
 from ..vision.camera import PinholeCamera
@@ -213,12 +213,6 @@ def pivot_point(params: MEPaMParams, i: int) -> np.ndarray:
     """Arm-A pivot of leg ``i`` in F0: ``O_i + w_x x_i + w_z z_i`` (m)."""
     o, x, _, z = params.leg_frames()
     return o[i - 1] + params.pivot_x_m * x[i - 1] + params.pivot_z_m * z[i - 1]
-
-
-def home_pose(params: MEPaMParams | None = None) -> Pose:
-    """The home pose (paper's X_d0, :func:`mepam_env.kinematics.home_pose`): the
-    universal joints read zero there and the simulator starts there."""
-    return _kinematics_home_pose(params)
 
 
 def ujoint_offset(params: MEPaMParams, i: int) -> np.ndarray:

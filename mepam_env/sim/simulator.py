@@ -19,10 +19,9 @@ from ..vision.camera import PinholeCamera
 from .assembly import leg_joints
 from . import _kernels
 from .hand import DEFAULT_HAND, HandParams
-from .model import DEFAULT_CAMERA, DEFAULT_OPTIONS, HAND_GEOM_GROUP, LEGS, SimOptions, build_spec, home_pose
-
-ACTUATOR_NAMES = tuple(f"leg{i}_{k}" for i in LEGS for k in ("lower", "upper"))
-"""Motor names in the order of the actuator vectors."""
+from ..kinematics.home import home_pose
+from .model import DEFAULT_CAMERA, DEFAULT_OPTIONS, HAND_GEOM_GROUP, LEGS, SimOptions, build_spec
+from .physics import ACTUATOR_NAMES, Physics
 
 _JOINT_FIELDS = {
     "arm_a": "theta_a", "sun": "theta_sun", "arm_b": "phi_b", "slide": "slide", "cyl": "cyl", "u1": "u1", "u2": "u2",
@@ -60,18 +59,14 @@ class MEPaMSim:
         if spec_hook is not None:
             spec_hook(spec)
         self.spec = spec
+        self._spec_hook = spec_hook
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self._act_ids = np.array([m.actuator(n).id for n in ACTUATOR_NAMES])
-        self._platform = m.body("platform").id
-        self._hand_body = m.body("hand").id
-        self._anchor_mocap = int(m.body_mocapid[m.body("hand_anchor").id])
-        self._sleeve = np.array([m.body(f"leg{i}_sleeve").id for i in LEGS])
-        self._vertex_sites = np.array([m.site(f"platform_B{i}").id for i in LEGS])
-        self._belts = np.array([m.tendon(f"leg{i}_belt").id for i in LEGS])
-        self._handle_force = m.sensor("handle_force")
-        self._handle_torque = m.sensor("handle_torque")
+        self.physics = Physics(self.model, self.data, self.params)
+        """Named read-only queries of the state (:class:`~mepam_env.sim.physics.Physics`)."""
+        ph = self.physics
+        self._hand_body, self._anchor_mocap = ph.hand_body_id, ph.anchor_mocap_id
         self._hand_qadr = {n: int(m.joint(n).qposadr[0]) for n in ("hand_x", "hand_y", "hand_z", "hand_ball")}
         self._leg_qadr = {
             (i, j): int(m.joint(f"leg{i}_{j}").qposadr[0])
@@ -83,7 +78,7 @@ class MEPaMSim:
         self._user_wrench = np.zeros(6)
         self._anchor_vel = np.zeros(6)
         d = self.data
-        ids = self._act_ids
+        ids = ph.actuator_ids
         contiguous = np.array_equal(ids, np.arange(ids[0], ids[0] + 6))
         self._ctrl = d.ctrl[int(ids[0]):int(ids[0]) + 6] if contiguous else np.zeros(6)
         self._ctrl_scatter = None if contiguous else ids
@@ -153,49 +148,46 @@ class MEPaMSim:
         self._anchor_vel[:] = anchor_vel
         mujoco.mj_forward(self.model, self.data)
 
+    # ---- named queries (one implementation each, in :class:`Physics`) ----------------
     def platform_pose(self) -> Pose:
-        """Pose of the simulated platform body (B_1 and ``[i j k]`` in F0)."""
-        return Pose(self.data.xpos[self._platform].copy(), self.data.xmat[self._platform].reshape(3, 3).copy())
+        """:meth:`Physics.platform_pose`: the true pose of the platform body."""
+        return self.physics.platform_pose()
 
     def actuator_angles(self) -> np.ndarray:
-        """Motor angles ``[q1a, q1b, q2a, q2b, q3a, q3b]`` (rad): ``k_a theta_A``, ``k_b theta_s``."""
-        return self.data.actuator_length[self._act_ids].copy()
+        """:meth:`Physics.actuator_angles`: motor angles ``[q1a, q1b, q2a, q2b, q3a, q3b]`` (rad)."""
+        return self.physics.actuator_angles()
 
     def actuator_velocities(self) -> np.ndarray:
-        """Motor angular velocities (rad/s), same order as :meth:`actuator_angles`."""
-        return self.data.actuator_velocity[self._act_ids].copy()
+        """:meth:`Physics.actuator_velocities` (rad/s)."""
+        return self.physics.actuator_velocities()
 
     def leg_end_points(self) -> np.ndarray:
-        """Each leg's own B_i (rows, F0, m): the sleeve's origin ``A_i + l_i y_i`` on the link axis."""
-        return self.data.xpos[self._sleeve].copy()
+        """:meth:`Physics.leg_end_points` (m)."""
+        return self.physics.leg_end_points()
 
     def loop_closure_errors_m(self) -> np.ndarray:
-        """Distance (m) between each leg's B_i and the platform's vertex B_i, (3,)."""
-        return np.linalg.norm(self.data.xpos[self._sleeve] - self.data.site_xpos[self._vertex_sites], axis=1)
+        """:meth:`Physics.loop_closure_errors_m` (m)."""
+        return self.physics.loop_closure_errors_m()
 
     def loop_closure_error_m(self) -> float:
-        """Largest of :meth:`loop_closure_errors_m` (m)."""
-        return float(self.loop_closure_errors_m().max())
+        """:meth:`Physics.loop_closure_error_m` (m)."""
+        return self.physics.loop_closure_error_m()
 
     def belt_errors_rad(self) -> np.ndarray:
-        """Violation of each planetary belt, ``theta_A + phi_B - theta_s`` (rad), (3,)."""
-        return self.data.ten_length[self._belts].copy()
+        """:meth:`Physics.belt_errors_rad` (rad)."""
+        return self.physics.belt_errors_rad()
 
     def handle_wrench(self) -> np.ndarray:
-        """``(f, m)`` the platform exerts on the hand through the grip (N, N m), in F0.
-
-        From the force and torque sensors of the ``handle`` site (which report
-        them in the site frame, i.e. the platform's axes, torque about the
-        centroid); minus this is the wrench the hand puts on the platform.
-        """
-        d, r = self.data, self.data.site_xmat[self.model.site("handle").id].reshape(3, 3)
-        f = d.sensordata[self._handle_force.adr[0]:self._handle_force.adr[0] + 3]
-        t = d.sensordata[self._handle_torque.adr[0]:self._handle_torque.adr[0] + 3]
-        return np.concatenate([r @ f, r @ t])
+        """:meth:`Physics.felt_wrench`: ``(f, m)`` the platform exerts on the hand (N, N m), F0."""
+        return self.physics.felt_wrench()
 
     def hand_offset(self) -> np.ndarray:
-        """Hand displacement from the handle (m), in the platform frame: the grip spring's stretch."""
-        return np.array([self.data.qpos[self._hand_qadr[n]] for n in ("hand_x", "hand_y", "hand_z")])
+        """:meth:`Physics.hand_offset` (m, platform frame)."""
+        return self.physics.hand_offset()
+
+    def warnings(self) -> dict[str, int]:
+        """:meth:`Physics.warnings`."""
+        return self.physics.warnings()
 
     def energy(self) -> float:
         """Mechanical energy (J): MuJoCo's kinetic + gravity + spring potential, plus the
@@ -210,17 +202,6 @@ class MEPaMSim:
             dp = d.mocap_pos[self._anchor_mocap] - d.xpos[self._hand_body]
             e += 0.5 * h.arm_stiffness_n_per_m * float(dp @ dp)
         return e
-
-    def warnings(self) -> dict[str, int]:
-        """MuJoCo warning counters that are non-zero (name -> count)."""
-        out = {}
-        for name, w in mujoco.mjtWarning.__members__.items():
-            if name == "mjNWARNING":
-                continue
-            n = int(self.data.warning[int(w)].number)
-            if n:
-                out[name] = n
-        return out
 
     def static_torques(self) -> np.ndarray:
         """Motor torques (6,) N m that hold the current configuration still.
@@ -246,7 +227,7 @@ class MEPaMSim:
         mujoco.mju_sparse2dense(moment, d.actuator_moment, d.moment_rownnz, d.moment_rowadr, d.moment_colind)
         eq_rows = np.flatnonzero(d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
         jeq = d.efc_J.reshape(-1, m.nv)[eq_rows]
-        a = np.hstack([moment[self._act_ids].T, jeq.T])[self._device_dofs]
+        a = np.hstack([moment[self.physics.actuator_ids].T, jeq.T])[self._device_dofs]
         x = np.linalg.lstsq(a, rhs[self._device_dofs], rcond=None)[0]
         return x[:6]
 
@@ -378,6 +359,22 @@ class MEPaMSim:
         for r in self._renderers.values():
             r.close()
         self._renderers.clear()
+
+    # ---- pickling ------------------------------------------------------------------
+    def __getstate__(self) -> dict:
+        """The parameters and the whole ``MjData`` (after ``mj_step`` its derived fields lag qpos
+        by one step, so the integration state alone plus ``mj_forward`` would not continue
+        bit-identically), the user wrench and the anchor velocity; renderers are not kept."""
+        if self._spec_hook is not None:
+            raise TypeError("a MEPaMSim built with spec_hook cannot be pickled (the hook may not be picklable)")
+        return {"params": self.params, "camera": self.camera, "hand": self.hand, "options": self.options,
+                "data": self.data, "user_wrench": self._user_wrench.copy(), "anchor_vel": self._anchor_vel.copy()}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["params"], state["camera"], state["hand"], state["options"])
+        mujoco.mj_copyData(self.data, self.model, state["data"])
+        self._user_wrench[:] = state["user_wrench"]
+        self._anchor_vel[:] = state["anchor_vel"]
 
     def __enter__(self) -> "MEPaMSim":
         return self
