@@ -264,8 +264,8 @@ class MEPaMHapticEnv(gym.Env):
         a = self._action
         if not clip_action(np.asarray(action), a):
             raise ValueError(f"action must be 6 finite numbers in [-1, 1], got {action!r}")
-        phys, src, ctrl = self.physics, self.source, self.controller
-        q, qd = phys.actuator_state()
+        phys, src, ctrl = self.sim.physics, self.source, self.controller
+        q, qd = phys.actuator_state_view()  # read before the physics step only
         b_hat = src.vertices
         twist = ctrl.begin(q, qd, b_hat)  # self._twist_hat is this array
         fd = self.scenario.venv.wrench(ctrl.centroid_hat, twist[:3], src.rotation, twist[3:])

@@ -113,8 +113,13 @@ class Physics:
         return self.actuator_state()[1]
 
     def encoder_angles_view(self) -> np.ndarray:
-        """Motor angles (6,), a read-only *view* when the actuators are contiguous."""
+        """Motor angles (6,), a *view* when the actuators are contiguous (do not write to it)."""
         return self._q if self._contiguous else self.actuator_angles()
+
+    def actuator_state_view(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`actuator_state` as *views* when the actuators are contiguous (valid until the next
+        step; do not write to them): the control loop's fast path."""
+        return (self._q, self._qd) if self._contiguous else self.actuator_state()
 
     # ---- hand ----------------------------------------------------------------------
     def hand_offset(self) -> np.ndarray:
@@ -165,7 +170,8 @@ class Physics:
     def diverged(self) -> bool:
         """True when MuJoCo flagged a bad qpos, qvel or qacc since the last :meth:`clear_warnings`
         (MuJoCo then resets the state itself, so nothing non-finite reaches the caller)."""
-        return sum(w.number for w in self._bad) > 0
+        a, b, c = self._bad
+        return a.number + b.number + c.number > 0
 
     def clear_warnings(self) -> None:
         """Zero the bad-state counters read by :meth:`diverged`."""
