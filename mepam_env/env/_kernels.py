@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 
@@ -43,13 +44,40 @@ def fill_plucker_obs(o, plucker, q, qd, b_hat, rot_hat, twist_hat, wrench_d, las
 
 @njit(cache=True)
 def clip_action(action, out):
-    """out (6,) float64 = action clipped to [-1, 1]; False if action has not 6 finite entries."""
+    """out (6,) float64 = action clipped to [-1, 1]; returns how many entries were outside it,
+    or -1 (out untouched) if action has not exactly 6 finite entries."""
     if action.size != 6:
-        return False
+        return -1
     flat = action.ravel()
     for k in range(6):
+        if not math.isfinite(float(flat[k])):
+            return -1
+    n = 0
+    for k in range(6):
         x = float(flat[k])
-        if not math.isfinite(x):
-            return False
-        out[k] = -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
-    return True
+        if x < -1.0:
+            out[k] = -1.0
+            n += 1
+        elif x > 1.0:
+            out[k] = 1.0
+            n += 1
+        else:
+            out[k] = x
+    return n
+
+
+def as_action_array(action) -> np.ndarray:
+    """``action`` as a real ndarray for :func:`clip_action`; ``TypeError`` for anything that is not
+    real numbers (None, strings, complex, objects), naming the argument."""
+    if isinstance(action, np.ndarray):
+        a = action
+    elif action is None or isinstance(action, (str, bytes)):
+        a = None
+    else:
+        try:
+            a = np.asarray(action)
+        except (TypeError, ValueError):
+            a = None
+    if a is None or a.dtype.kind not in "fiu":
+        raise TypeError(f"action must be 6 real numbers (a float array of shape (6,)), got {action!r}")
+    return a

@@ -21,9 +21,11 @@ from ..sim.physics import TILT, WORKSPACE, Physics
 from ..vision.camera import DEFAULT_CAMERA, PinholeCamera
 from .observations import (OBS_MODES, PLUCKER_HIGH, PLUCKER_LOW, PLUCKER_OFFSETS, PLUCKER_SIZE, PROPRIO_START,
                            STATE_HIGH, STATE_LOW, STATE_SIZE, STATE_SLICES, observation_space)
-from ._kernels import clip_action, fill_plucker_obs
+from ._kernels import as_action_array, clip_action, fill_plucker_obs
+from .info import PROFILE_CODES, TASK_CODES, build_info, check_info_mode, name_code
+from .rendering import AVAILABLE_RENDER_MODES, Renderer, check_render_args
 from .rewards import RewardConfig
-from .task import TRAIN_PROFILES, Scenario, with_user_arm
+from .task import TRAIN_PROFILES, Scenario, parse_reset_options, with_user_arm
 
 ACTION_MODES = ("residual", "wrench", "torque")
 
@@ -68,15 +70,27 @@ class MEPaMHapticEnv(gym.Env):
     + |m_felt - m_ideal|^2 / moment_scale_nm^2)`` and ``reward_action = -w_action |a|^2``
     (:mod:`mepam_env.env.rewards`). ``felt`` is the grip wrench measured in the
     simulation, ``ideal`` the virtual environment at the true pose. Every term is
-    in ``info``, with ``pose_true``, ``pose_estimate``, ``estimation_error_m``,
-    ``estimation_error_rad``, ``wrench_desired``, ``wrench_ideal``, ``wrench_felt``,
-    ``torques``, ``saturation``, ``estimate_ok``, ``task`` and ``profile``.
+    in ``info``, with the poses, estimation errors, the desired, commanded, ideal
+    and felt wrenches, torques, saturation, clipped action entries, task, profile
+    and termination: the table is in :mod:`mepam_env.env.info`
+    (``info_mode="scalars"``: numbers and arrays only, for vector envs).
+
+    Reward scale per profile: the transparency term is a squared force error in
+    units of ``force_scale_n`` (1 N), so episode returns differ by orders of
+    magnitude between profiles (zero residual, 0.5 s: ``step`` about 0,
+    ``band_limited_random`` -100 to -600, ``pulse_train`` about -1,100). Compare
+    returns per profile (``reset(options={"profile": ...})``), or the force RMSE
+    (``info["force_error_n"]``), not pooled returns.
 
     ## Starting State
 
     The paper's initial pose X_d0 with the centroid moved uniformly by up to
     ``reset_noise_m`` per axis and the yaw by up to ``reset_noise_rad``, at rest,
     the hand on the handle. The pose source starts calibrated (X_hat = truth).
+    ``reset(options={"task": ..., "profile": ..., "pose": ...})`` picks the episode's
+    virtual environment, user profile and start pose instead of drawing them
+    (the generator's draws are made all the same, so the rest of the episode's
+    randomness does not depend on the options).
 
     ## Episode End
 
@@ -85,7 +99,15 @@ class MEPaMHapticEnv(gym.Env):
     approaches a serial or parallel singularity (cond(J_S) or cond(J_P) at the
     true pose above ``max_condition``, checked every ``condition_check_steps``), the
     estimator fails for longer than ``estimator_timeout_s``, or the physics
-    diverges (``info["physics_diverged"]``). Truncated after ``episode_length_s``.
+    diverges (``info["physics_diverged"]``). Truncated after ``episode_length_s``
+    (2 s = 2,000 steps by default). ``gymnasium.make`` adds a ``TimeLimit`` of
+    ``max_episode_steps`` (registered: 2,000, the default episode at the default
+    rate), so ``env.spec.max_episode_steps`` and ``TimeAwareObservation`` work.
+    Precedence: the shorter of the two limits ends the episode; a value given to
+    ``gymnasium.make(..., max_episode_steps=N)`` overrides the registered one.
+    With a non-default ``episode_length_s`` or ``control_hz``, pass the matching
+    ``max_episode_steps`` to ``make``; the env warns once at its first reset
+    when its own limit differs from the registered one.
 
     ## Arguments
 
@@ -111,16 +133,24 @@ class MEPaMHapticEnv(gym.Env):
     | ``workspace_radius_m``, ``max_tilt_rad`` | 0.08, 0.8 | workspace termination (centroid from home, tilt of k) |
     | ``max_condition``, ``condition_check_steps`` | 150, 20 | singularity termination: cond(J_S), cond(J_P) limit, checked every N steps |
     | ``estimator_timeout_s`` | 0.05 | terminate when the estimator fails for longer |
-    | ``render_mode`` | None | ``"rgb_array"``: outside view (``render(camera="leg_camera")``: the camera) |
+    | ``render_mode`` | None | ``"rgb_array"``, ``"depth_array"``, ``"rgb_array_list"`` (for ``RecordVideo``), ``"human"`` (:mod:`mepam_env.env.rendering`) |
     | ``render_size`` | (640, 480) | (width, height) of ``render()`` |
+    | ``render_every`` | 20 | control steps per frame of ``rgb_array_list``/``human``: ``metadata["render_fps"] = control_hz / render_every`` |
+    | ``camera_name`` | ``"overview"`` | camera of ``render()``: ``"overview"`` or ``"leg_camera"`` |
+    | ``info_mode`` | ``"full"`` | ``"full"`` (Pose objects and strings) or ``"scalars"`` (numbers and arrays only) |
     | ``params``, ``camera``, ``hand`` | paper | device, camera and hand parameters |
 
     ## Version History
 
-    * v0: initial release.
+    * v0: initial release. Later additions that change no result: registered with
+      ``max_episode_steps=2000``; ``reset(options=...)``; ``info_mode``;
+      ``info["wrench_commanded"]``, ``info["action_clipped"]`` and the integer codes;
+      render modes ``depth_array``, ``rgb_array_list`` and ``human``, ``render_every``
+      and ``camera_name``; ``unwrapped.model``, ``.data``, ``.dt``; actions that are not
+      6 real numbers raise ``TypeError``.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    metadata = {"render_modes": list(AVAILABLE_RENDER_MODES), "render_fps": 50}
 
     def __init__(
         self,
@@ -152,6 +182,9 @@ class MEPaMHapticEnv(gym.Env):
         estimator_timeout_s: float = 0.05,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (640, 480),
+        render_every: int = 20,
+        camera_name: str = "overview",
+        info_mode: str = "full",
         params: MEPaMParams | None = None,
         camera: PinholeCamera | None = None,
         hand: HandParams | None = None,
@@ -164,8 +197,8 @@ class MEPaMHapticEnv(gym.Env):
             raise ValueError(f"pose_source must be one of {POSE_SOURCES}, got {pose_source!r}")
         if residual_gate not in ("none", "contact"):
             raise ValueError(f"residual_gate must be 'none' or 'contact', got {residual_gate!r}")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        check_render_args(render_mode, camera_name, render_every, render_size)
+        self.info_mode = check_info_mode(info_mode)
         for name, v in (("episode_length_s", episode_length_s), ("residual_force_n", residual_force_n),
                         ("residual_moment_nm", residual_moment_nm), ("max_force_n", max_force_n),
                         ("max_moment_nm", max_moment_nm), ("workspace_radius_m", workspace_radius_m),
@@ -176,7 +209,8 @@ class MEPaMHapticEnv(gym.Env):
         for name, v in (("reset_noise_m", reset_noise_m), ("reset_noise_rad", reset_noise_rad)):
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-        for name, size in (("image_size", image_size), ("extraction_size", extraction_size)):
+        for name, size in (("image_size", image_size), ("extraction_size", extraction_size),
+                           ("render_size", render_size)):
             if len(size) != 2 or not all(int(s) == s and 8 <= s <= 2048 for s in size):
                 raise ValueError(f"{name} must be (width, height) with integers in [8, 2048], got {size!r}")
         self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
@@ -192,7 +226,11 @@ class MEPaMHapticEnv(gym.Env):
         if not (math.isfinite(control_hz) and control_hz > 0) or n_sub < 1 or abs(n_sub * dt_phys * control_hz - 1) > 1e-9:
             raise ValueError(f"control_hz must divide the physics rate {1 / dt_phys:g} Hz, got {control_hz!r}")
         self.n_substeps, self.dt = n_sub, n_sub * dt_phys
-        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+        self.render_every = int(render_every)
+        fps = 1.0 / (self.dt * self.render_every)
+        self.metadata = {**self.metadata, "render_fps": int(round(fps)) if abs(fps - round(fps)) < 1e-9 else fps}
+        self.camera_name = camera_name
+        self._renderer = Renderer(self.sim, render_mode, camera_name, self.render_every, self.render_size)
         self.reward_config = reward if isinstance(reward, RewardConfig) else RewardConfig(**(reward or {}))
         self.source = make_pose_source(pose_source, self.params, self.camera, camera_hz, camera_latency_s,
                                        noise, extraction_size)
@@ -211,6 +249,7 @@ class MEPaMHapticEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (6,), np.float32)
         self.observation_space = observation_space(obs_mode, self.image_size)
         self.max_steps = int(round(episode_length_s / self.dt))
+        self._warned_limit = False
         self._cfg = dict(reset_noise_m=reset_noise_m, reset_noise_rad=reset_noise_rad,
                          workspace_radius_m=workspace_radius_m, max_tilt_rad=max_tilt_rad,
                          max_condition=max_condition, condition_check_steps=int(condition_check_steps),
@@ -222,6 +261,7 @@ class MEPaMHapticEnv(gym.Env):
         self._last_action = np.zeros(6)
         self._action = np.zeros(6)
         self._wrench_desired = np.zeros(6)
+        self._wrench_commanded = np.zeros(6)
         self._twist_hat = self.controller.twist_hat  # updated in place by the controller
         self._image = np.zeros((self.image_size[1], self.image_size[0], 3), np.uint8)
         self._obs_buf = np.zeros(PLUCKER_SIZE, np.float32)
@@ -234,36 +274,76 @@ class MEPaMHapticEnv(gym.Env):
         """Named read-only queries of the simulated device (``self.sim.physics``)."""
         return self.sim.physics
 
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The compiled MuJoCo model (as Gymnasium's MuJoCo envs expose it)."""
+        return self.sim.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The MuJoCo data (as Gymnasium's MuJoCo envs expose it)."""
+        return self.sim.data
+
     # ------------------------------------------------------------------ reset / step
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode. ``options`` (all optional) picks its scenario instead of drawing it:
+        ``"task"`` (a virtual-environment name or ``VirtualEnv``), ``"profile"`` (a profile name
+        or ``Profile``), ``"pose"`` (start pose: a :class:`~mepam_env.pose.Pose` or the paper's
+        6-vector ``[x, y, z, phi, theta, psi]`` of B_1; no reset noise is added). Unknown keys
+        and invalid values raise ``ValueError``."""
         super().reset(seed=seed)
+        opts = parse_reset_options(options, self.params)
+        self._sync_time_limit()
         rng = self.np_random
         c = self._cfg
         home = home_pose(self.params)
         yaw = float(rng.uniform(-1, 1)) * c["reset_noise_rad"]
         rot = Pose.from_euler(np.zeros(3), *(home.euler_zyx() + [yaw, 0.0, 0.0])).rotation
         centroid = self._home_centroid + rng.uniform(-1, 1, 3) * c["reset_noise_m"]
-        start = Pose(centroid - rot @ self.params.centroid_local(), rot)
+        start = opts.get("pose") or Pose(centroid - rot @ self.params.centroid_local(), rot)
         q0 = self.sim.set_pose(start)
         self.sim.data.time = 0.0
         self._t, self._steps = 0.0, 0
         self._next_image_t = 0.0
         self._last_action[:] = 0.0
         self._wrench_desired[:] = 0.0
+        self._wrench_commanded[:] = 0.0
         self.controller.twist_hat[:] = 0.0
-        self.scenario.reset(rng, self.physics, q0, start.vertices(self.params))
+        self.scenario.reset(rng, self.physics, q0, start.vertices(self.params), opts.get("task"), opts.get("profile"))
+        self._task_id = name_code(self.scenario.task_name, TASK_CODES)
+        self._profile_id = name_code(self.scenario.profile_name, PROFILE_CODES)
         self.source.reset(start, q0, 0.0, np.random.default_rng(rng.integers(2**63)), self.sim)
         self.scenario.apply(0.0, self.sim)
         mujoco.mj_forward(self.sim.model, self.sim.data)
         self._capture_image(force=True)
+        self._renderer.on_reset()
         truth = self.physics.platform_pose()
         obs = self._observation(truth)
-        return obs, self._info(truth, self.physics.felt_wrench(), np.zeros(6), None, {})
+        return obs, self._info(truth, self.physics.felt_wrench(), np.zeros(6), None, {}, [], 0, False)
+
+    def _sync_time_limit(self) -> None:
+        """Say once when the env's own limit differs from the registered ``TimeLimit`` (the docstring's
+        "Episode End" gives the precedence): the unwrapped env cannot see the wrapper's value."""
+        if self._warned_limit or self.spec is None:
+            return
+        self._warned_limit = True
+        try:
+            registered = gym.spec(self.spec.id).max_episode_steps
+        except gym.error.Error:
+            return
+        if registered is not None and registered != self.max_steps:
+            gym.logger.warn(
+                f"episode_length_s * control_hz = {self.max_steps} steps but {self.spec.id} is registered with "
+                f"max_episode_steps={registered}: the shorter of the two ends the episode. Pass "
+                f"max_episode_steps={self.max_steps} to gymnasium.make (if you have not) so that the TimeLimit "
+                f"and env.spec agree.")
 
     def step(self, action):
         a = self._action
-        if not clip_action(np.asarray(action), a):
-            raise ValueError(f"action must be 6 finite numbers in [-1, 1], got {action!r}")
+        n_clipped = clip_action(as_action_array(action), a)
+        if n_clipped < 0:
+            raise ValueError(f"action must be 6 finite real numbers (values outside [-1, 1] are clipped and "
+                             f"counted in info['action_clipped']), got {action!r}")
         phys, src, ctrl = self.sim.physics, self.source, self.controller
         q, qd = phys.actuator_state_view()  # read before the physics step only
         b_hat = src.vertices
@@ -271,12 +351,15 @@ class MEPaMHapticEnv(gym.Env):
         fd = self.scenario.venv.wrench(ctrl.centroid_hat, twist[:3], src.rotation, twist[3:])
         self._wrench_desired[:] = fd
         scaled = a * self._action_scale
+        wc = self._wrench_commanded
         if self.action_mode == "residual":
             if self.residual_gate == "contact" and not fd.any():
                 scaled[:] = 0.0  # free space at X_hat: render F_d = 0 exactly
-            out = ctrl.torques(q, b_hat, fd + scaled)
+            np.add(fd, scaled, out=wc)
+            out = ctrl.torques(q, b_hat, wc)
         elif self.action_mode == "wrench":
-            out = ctrl.torques(q, b_hat, scaled)
+            wc[:] = scaled
+            out = ctrl.torques(q, b_hat, wc)
         else:
             out = ctrl.torques(q, b_hat, None, scaled, gravity=False)
         self.scenario.apply(self._t, self.sim)
@@ -284,6 +367,7 @@ class MEPaMHapticEnv(gym.Env):
         self._t += self.dt
         self._steps += 1
         self._last_action[:] = a
+        self._renderer.on_step(self._steps)
         diverged = phys.diverged()
         if diverged:  # report, and put the device back at a valid pose so nothing downstream sees NaN
             phys.clear_warnings()
@@ -301,9 +385,7 @@ class MEPaMHapticEnv(gym.Env):
         terminated = bool(reasons)
         truncated = (not terminated) and self._steps >= self.max_steps
         obs = self._observation(truth)
-        info = self._info(truth, self._felt.copy(), ideal, out, terms, ep, er)
-        info["termination"] = ",".join(reasons) if reasons else ""
-        info["physics_diverged"] = diverged
+        info = self._info(truth, self._felt.copy(), ideal, out, terms, reasons, n_clipped, diverged, ep, er)
         return obs, terms["reward"], terminated, truncated, info
 
     # ------------------------------------------------------------------ helpers
@@ -352,34 +434,34 @@ class MEPaMHapticEnv(gym.Env):
             return {"image": self._image.copy(), "proprio": o[PROPRIO_START:].copy()}
         return o.copy()
 
-    def _info(self, truth: Pose, felt, ideal, out, terms, ep: float | None = None, er: float | None = None) -> dict:
+    def _info(self, truth: Pose, felt, ideal, out, terms, reasons, n_clipped: int, diverged: bool,
+              ep: float | None = None, er: float | None = None) -> dict:
         src = self.source
         est = src.pose()
         if ep is None:
             ep, er = float(np.linalg.norm(est.position - truth.position)), rotation_angle_rad(est.rotation, truth.rotation)
-        info = {
-            "pose_true": truth, "pose_estimate": est, "estimation_error_m": ep, "estimation_error_rad": er,
-            "estimate_ok": bool(src.ok), "wrench_desired": self._wrench_desired.copy(),
+        common = {
+            "estimation_error_m": ep, "estimation_error_rad": er, "estimate_ok": bool(src.ok),
+            "wrench_desired": self._wrench_desired.copy(), "wrench_commanded": self._wrench_commanded.copy(),
             "wrench_ideal": np.asarray(ideal, dtype=np.float64), "wrench_felt": felt,
             "torques": np.zeros(6) if out is None else out.tau_nm.copy(),
             "saturation": 0.0 if out is None else self.controller.n_saturated / 6.0,
-            "task": self.scenario.task_name, "profile": self.scenario.profile_name, "time_s": self._t,
+            "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
+            "task_id": self._task_id, "profile_id": self._profile_id,
         }
-        if not terms:
-            terms = {"reward_transparency": 0.0, "reward_action": 0.0, "force_error_n": 0.0,
-                     "moment_error_nm": 0.0, "reward": 0.0}
-        info.update(terms)
-        return info
+        return build_info(self.info_mode, truth, est, common, terms, self.scenario.task_name,
+                          self.scenario.profile_name, reasons)
 
     # ------------------------------------------------------------------ render / close
     def render(self, camera: str | None = None):
-        if camera == "leg_camera":
-            return self.sim.render_camera(*self.render_size)
-        if self.render_mode != "rgb_array" and camera is None:
-            return None
-        return self.sim.render(camera or "overview", *self.render_size)
+        """The frame(s) of ``render_mode`` (:mod:`mepam_env.env.rendering`); ``camera`` (on the
+        unwrapped env) overrides ``camera_name`` for one call."""
+        return self._renderer.render(camera)
 
     def close(self) -> None:
+        renderer = self.__dict__.get("_renderer")
+        if renderer is not None:
+            renderer.close()
         sim = self.__dict__.get("sim")
         if sim is not None:
             sim.close()

@@ -15,9 +15,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..haptics import Profile, VirtualEnv, make_profile, make_virtual_env
+from ..haptics import Profile, VirtualEnv, list_profiles, list_virtual_envs, make_profile, make_virtual_env
+from ..kinematics import KinematicsError, inverse_kinematics
 from ..kinematics import _kernels as KK
 from ..params import MEPaMParams
+from ..pose import Pose
 from ..sim import HandParams
 
 TRAIN_PROFILES = ("push_into_wall", "step", "pulse_train", "sine", "band_limited_random", "follow_path")
@@ -74,11 +76,15 @@ class Scenario:
             return make_profile(p, rng=rng)
         raise ValueError(f"profile must be a profile name, a Profile or a sequence of them, got {p!r}")
 
-    def reset(self, rng: np.random.Generator, physics, q0: np.ndarray, start_vertices: np.ndarray) -> None:
-        """Draw the episode's task and profile; ``physics`` (:class:`~mepam_env.sim.physics.Physics`)
-        gives the hand anchor's start position."""
+    def reset(self, rng: np.random.Generator, physics, q0: np.ndarray, start_vertices: np.ndarray,
+              task=None, profile=None) -> None:
+        """Draw the episode's task and profile (``task``/``profile``, when given, are used instead of
+        the draws, which are made all the same so the generator's stream does not depend on them);
+        ``physics`` (:class:`~mepam_env.sim.physics.Physics`) gives the hand anchor's start position."""
         t = self._tasks[int(rng.integers(len(self._tasks)))] if len(self._tasks) > 1 else self._tasks[0]
         p = self._profiles[int(rng.integers(len(self._profiles)))] if len(self._profiles) > 1 else self._profiles[0]
+        t = t if task is None else task
+        p = p if profile is None else profile
         self.venv = self._make_task(t)
         self.profile = self._make_profile(p, np.random.default_rng(rng.integers(2**63)))
         self.task_name = t if isinstance(t, str) else type(t).__name__
@@ -109,3 +115,48 @@ class Scenario:
             vel = getattr(self.profile, "anchor_velocity_m_s", None)
             sim.set_hand_anchor(np.asarray(cmd.anchor_m) + self._anchor_offset, None,
                                 None if vel is None else vel(t_s))
+
+
+RESET_OPTIONS = ("task", "profile", "pose")
+"""Keys ``reset(options=...)`` accepts."""
+
+
+def parse_reset_options(options, params: MEPaMParams) -> dict:
+    """Validated ``reset`` options: ``task`` (name or VirtualEnv), ``profile`` (name or Profile), ``pose``
+    (Pose or the 6-vector ``[x, y, z, phi, theta, psi]`` of B_1, m and rad, reachable). ValueError otherwise."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise ValueError(f"options must be a dict with keys from {RESET_OPTIONS}, got {type(options).__name__}")
+    unknown = sorted(set(options) - set(RESET_OPTIONS))
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {unknown}: valid keys are {RESET_OPTIONS}")
+    out = {}
+    if options.get("task") is not None:
+        t = options["task"]
+        if isinstance(t, str) and t not in list_virtual_envs():
+            raise ValueError(f"options['task'] must be one of {list_virtual_envs()} or a VirtualEnv, got {t!r}")
+        if not isinstance(t, (str, VirtualEnv)):
+            raise ValueError(f"options['task'] must be a virtual-environment name or a VirtualEnv, got {t!r}")
+        out["task"] = t
+    if options.get("profile") is not None:
+        p = options["profile"]
+        if isinstance(p, str) and p not in list_profiles():
+            raise ValueError(f"options['profile'] must be one of {list_profiles()} or a Profile, got {p!r}")
+        if not isinstance(p, (str, Profile)):
+            raise ValueError(f"options['profile'] must be a profile name or a Profile, got {p!r}")
+        out["profile"] = p
+    if options.get("pose") is not None:
+        pose = options["pose"]
+        if not isinstance(pose, Pose):
+            try:
+                pose = Pose.from_vector(np.asarray(pose, dtype=np.float64).reshape(6))
+            except (TypeError, ValueError) as e:
+                raise ValueError(f"options['pose'] must be a Pose or 6 finite numbers [x, y, z, phi, theta, psi] "
+                                 f"(m, rad), got {options['pose']!r}") from e
+        try:
+            inverse_kinematics(pose, params)
+        except KinematicsError as e:
+            raise ValueError(f"options['pose'] is not reachable by the device: {e}") from e
+        out["pose"] = pose
+    return out

@@ -336,12 +336,20 @@ class MEPaMSim:
         return opt
 
     def render(
-        self, camera: str = "overview", width: int = 640, height: int = 480, show_hand: bool = True
+        self, camera: str = "overview", width: int = 640, height: int = 480, show_hand: bool = True,
+        depth: bool = False,
     ) -> np.ndarray:
-        """uint8 (H, W, 3) image from a named model camera (``"overview"`` or ``"leg_camera"``)."""
+        """Image from a named model camera (``"overview"`` or ``"leg_camera"``): uint8 (H, W, 3),
+        or with ``depth`` the float32 (H, W) depth in m."""
         r = self._renderer(width, height)
         r.update_scene(self.data, camera=camera, scene_option=self._scene_option(show_hand))
-        return r.render()
+        if not depth:
+            return r.render()
+        r.enable_depth_rendering()
+        try:
+            return r.render()
+        finally:
+            r.disable_depth_rendering()
 
     def render_camera(self, width: int | None = None, height: int | None = None, show_hand: bool = False) -> np.ndarray:
         """uint8 (H, W, 3) image of the leg camera (renderer cached per size).
