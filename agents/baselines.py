@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from mepam_env.env.observations import PLUCKER_SLICES, PROPRIO_START
+from mepam_env.haptics import DEFAULT_CONTROL_DT_S
 
 
 def _proprio(obs):
@@ -81,7 +82,7 @@ class DampedInertiaResidual(_Baseline):
     """
 
     def __init__(self, action_space, residual_force_n: float = 2.0, residual_moment_nm: float = 0.1,
-                 control_dt_s: float = 1e-3, damping_ns_per_m: float = 4.0, mass_kg: float = 0.0,
+                 control_dt_s: float = DEFAULT_CONTROL_DT_S, damping_ns_per_m: float = 4.0, mass_kg: float = 0.0,
                  accel_cutoff_hz: float = 30.0) -> None:
         super().__init__(action_space)
         self.scale = np.array([residual_force_n] * 3 + [residual_moment_nm] * 3)

@@ -25,9 +25,17 @@ import importlib
 import inspect
 from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Mapping
+from types import NoneType, UnionType
+from typing import Any, Mapping, Union, get_args, get_origin, get_type_hints
 
+import numpy as np
 import yaml
+
+import mepam_env  # noqa: F401  (registers MEPaM-Haptic-v0)
+
+# Lazy imports, on purpose: torch / stable_baselines3 (~5-8 s) inside the functions that resolve algorithm,
+# policy and noise names, and mepam_env.env (~3 s: MuJoCo, which reads MUJOCO_GL once, when first imported)
+# in validate_env_kwargs, so that importing this module stays cheap (~0.3 s) and sets nothing up.
 
 ENV_ID = "MEPaM-Haptic-v0"
 VEC_ENVS = ("subproc", "dummy")
@@ -40,7 +48,7 @@ class ConfigError(ValueError):
 
 # --------------------------------------------------------------------------- whitelists
 def _torch_nn(name: str):
-    import torch.nn as nn
+    import torch.nn as nn  # lazy: torch (see the note at the top)
 
     return getattr(nn, name)
 
@@ -74,13 +82,13 @@ def activation_class(name: str, key: str = "policy_kwargs.activation_fn"):
 
 
 def optimizer_class(name: str, key: str = "policy_kwargs.optimizer_class"):
-    import torch.optim as optim
+    import torch.optim as optim  # lazy: torch
 
     return getattr(optim, _lookup(name, OPTIMIZERS, key))
 
 
 def features_extractor_class(name: str, key: str = "policy_kwargs.features_extractor_class"):
-    from stable_baselines3.common import torch_layers
+    from stable_baselines3.common import torch_layers  # lazy: SB3
 
     table = {n.lower(): n for n in FEATURES_EXTRACTORS}
     return getattr(torch_layers, _lookup(name, table, key))
@@ -90,7 +98,7 @@ def algo_class(name: str):
     """The SB3 algorithm class named ``name`` (``PPO``, ``SAC``, ``TD3``, ``A2C``, ``DDPG``, ...)."""
     if not isinstance(name, str) or not name:
         raise ConfigError(f"algo must be an algorithm class name, got {name!r}")
-    from stable_baselines3.common.base_class import BaseAlgorithm
+    from stable_baselines3.common.base_class import BaseAlgorithm  # lazy: SB3
 
     mods = ["stable_baselines3"]
     try:
@@ -229,33 +237,46 @@ def _check_keys(d: Mapping, allowed, where: str) -> None:
 
 def _typed(cls, d: Mapping, where: str):
     _check_keys(d, {f.name for f in fields(cls)}, where)
+    hints = get_type_hints(cls)
     kw = {}
     for f in fields(cls):
         if f.name not in d:
             if f.default is MISSING and f.default_factory is MISSING:
                 raise ConfigError(f"missing required config key {(where + '.' if where else '') + f.name!r}")
             continue
-        kw[f.name] = _coerce(d[f.name], f.type, f"{where}.{f.name}" if where else f.name)
+        kw[f.name] = _coerce(d[f.name], hints[f.name], f"{where}.{f.name}" if where else f.name)
     return cls(**kw)
 
 
-def _coerce(v: Any, typ: str, key: str):
-    t = typ if isinstance(typ, str) else getattr(typ, "__name__", str(typ))
-    optional = "None" in t
+def _split_optional(typ: Any) -> tuple[Any, bool]:
+    """``(base type, None allowed)`` of a field annotation: ``float | None`` -> ``(float, True)``.
+
+    A union of several non-None types has no single base: it is returned as is (its values are not converted).
+    """
+    if get_origin(typ) not in (Union, UnionType):
+        return typ, False
+    args = get_args(typ)
+    rest = tuple(a for a in args if a is not NoneType)
+    return (rest[0] if len(rest) == 1 else typ), len(rest) < len(args)
+
+
+def _coerce(v: Any, typ: Any, key: str):
+    """Check (and convert: int -> float, ``"1e-8"`` -> float, ...) a YAML value against a field's type."""
+    base, optional = _split_optional(typ)
     if v is None:
         if optional:
             return None
         raise ConfigError(f"{key} must not be null")
-    base = t.replace("| None", "").strip()
-    if base == "bool":
+    base = get_origin(base) or base  # dict[str, Any] -> dict
+    if base is bool:
         if not isinstance(v, bool):
             raise ConfigError(f"{key} must be true or false, got {v!r}")
         return v
-    if base == "int":
+    if base is int:
         if isinstance(v, bool) or not (isinstance(v, int) or (isinstance(v, float) and v.is_integer())):
             raise ConfigError(f"{key} must be an integer, got {v!r}")
         return int(v)
-    if base == "float":
+    if base is float:
         if isinstance(v, str):
             try:
                 v = float(v)  # YAML reads "1e-8" (no dot) as a string
@@ -264,15 +285,15 @@ def _coerce(v: Any, typ: str, key: str):
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise ConfigError(f"{key} must be a number, got {v!r}")
         return float(v)
-    if base == "str":
+    if base is str:
         if not isinstance(v, str):
             raise ConfigError(f"{key} must be a string, got {v!r}")
         return v
-    if base == "dict":
+    if base is dict:
         if not isinstance(v, Mapping):
             raise ConfigError(f"{key} must be a mapping, got {v!r}")
         return copy.deepcopy(dict(v))
-    if base == "list":
+    if base is list:
         if not isinstance(v, (list, tuple)):
             raise ConfigError(f"{key} must be a list, got {v!r}")
         return list(v)
@@ -290,7 +311,7 @@ def _num(v):
 
 
 def validate_env_kwargs(kw: Mapping, where: str = "env_kwargs") -> None:
-    from mepam_env.env import MEPaMHapticEnv
+    from mepam_env.env import MEPaMHapticEnv  # lazy: MuJoCo (see the note at the top)
 
     allowed = set(_init_params(MEPaMHapticEnv)) - set(_ENV_OBJECT_KWARGS)
     _check_keys(kw, allowed, where)
@@ -364,8 +385,7 @@ def resolve_hyperparams(hp: Mapping, n_actions: int) -> dict:
 
 
 def _action_noise(spec, n_actions: int):
-    import numpy as np
-    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise  # lazy: SB3
 
     if not isinstance(spec, Mapping):
         raise ConfigError(f"hyperparams.action_noise must be a mapping {{type, sigma}}, got {spec!r}")
@@ -404,8 +424,6 @@ def parse_config(raw: Mapping) -> RunConfig:
     if cfg.checkpoint.freq < 0:
         raise ConfigError(f"checkpoint.freq must be >= 0, got {cfg.checkpoint.freq}")
     if cfg.env_id == ENV_ID:
-        import mepam_env  # noqa: F401  (registers the id)
-
         validate_env_kwargs(cfg.env_kwargs)
         validate_env_kwargs(cfg.eval.env_kwargs, "eval.env_kwargs")
     validate_hyperparams(cfg.algo, cfg.hyperparams)

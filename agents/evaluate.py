@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import importlib.util
 import json
 import math
 import os
@@ -29,25 +30,25 @@ from typing import Any, Sequence
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
+from mepam_env.env import HELD_OUT_PROFILES  # noqa: E402
+
+from .baselines import BASELINES  # noqa: E402
 from .config import ConfigError, load_config, parse_override, validate_env_kwargs  # noqa: E402
-from .metrics import METRIC_KEYS, EpisodeResult, NormalizedAgent, run_episodes, summarize  # noqa: E402
+from .metrics import METRIC_KEYS, EpisodeResult, NormalizedAgent, run_episode, run_episodes, summarize  # noqa: E402
 from .runs import load_run, make_single_env  # noqa: E402
 
 EVAL_EPISODE_LENGTH_S = 2.0
 
 
 def held_out_profiles() -> tuple[str, ...]:
-    from mepam_env.env.task import HELD_OUT_PROFILES
-
     return tuple(HELD_OUT_PROFILES)
 
 
 def make_baseline(name: str, env, seed: int = 0):
     """A baseline of :data:`agents.baselines.BASELINES` built with the env's action scales and rate."""
-    from .baselines import BASELINES
-
     if name not in BASELINES:
         raise ValueError(f"unknown baseline {name!r}; available: {sorted(BASELINES)}")
     cls = BASELINES[name]
@@ -55,7 +56,7 @@ def make_baseline(name: str, env, seed: int = 0):
     if name == "random":
         return cls(env.action_space, seed=seed)
     if name == "handwritten":
-        kw = getattr(u, "_kwargs", {})
+        kw = getattr(u, "init_kwargs", {})
         return cls(env.action_space, residual_force_n=kw.get("residual_force_n", 2.0),
                    residual_moment_nm=kw.get("residual_moment_nm", 0.1), control_dt_s=u.dt)
     return cls(env.action_space)
@@ -169,14 +170,10 @@ def record_video(spec: AgentSpec, path: str | Path, profile: str, seed: int, pos
             outside = e.render()
             leg = e.unwrapped.render(camera="leg_camera")
             if leg.shape[0] != outside.shape[0]:
-                import cv2
-
                 leg = cv2.resize(leg, (int(leg.shape[1] * outside.shape[0] / leg.shape[0]), outside.shape[0]))
             frames.append(np.concatenate([outside, leg], axis=1))
 
     try:
-        from .metrics import run_episode
-
         run_episode(env, spec.agent(env, seed), seed, deterministic, frame_fn=grab)
     finally:
         env.close()
@@ -189,12 +186,10 @@ def write_mp4(path: str | Path, frames: Sequence[np.ndarray], fps: float) -> Non
     """imageio (needs the imageio-ffmpeg plugin); falls back to OpenCV's mp4v writer."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    import importlib.util
-
     try:
         if importlib.util.find_spec("imageio_ffmpeg") is None:
             raise ImportError("imageio-ffmpeg is not installed")
-        import imageio.v2 as imageio
+        import imageio.v2 as imageio  # lazy: only with the optional imageio-ffmpeg plugin, for --video
 
         with imageio.get_writer(str(path), fps=fps, codec="libx264", macro_block_size=8) as w:
             for f in frames:
@@ -202,8 +197,6 @@ def write_mp4(path: str | Path, frames: Sequence[np.ndarray], fps: float) -> Non
         return
     except (ImportError, ValueError, RuntimeError, OSError):
         pass
-    import cv2
-
     h, w = frames[0].shape[:2]
     vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
     if not vw.isOpened():

@@ -16,12 +16,25 @@ A run directory holds::
 from __future__ import annotations
 
 import datetime as _dt
+import inspect
+import multiprocessing
 import os
+import pickle
+import signal
 from functools import partial
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+import yaml
+from gymnasium import spaces
+
+import mepam_env  # noqa: F401  (registers MEPaM-Haptic-v0 for gym.make)
+
 from .config import RunConfig, load_config
+
+# stable_baselines3 (and torch, ~5-8 s to import) is imported inside the functions that build or load
+# learners, so that evaluating a baseline (agents.evaluate --baseline, the benchmarks) does not load it.
 
 MODEL_FILE = "model.zip"
 VECNORM_FILE = "vecnormalize.pkl"
@@ -48,36 +61,27 @@ TRAIN_INFO_KEYS = ("force_error_n", "moment_error_nm", "saturation", "estimation
 DummyVecEnv deep-copies every info dict each step, which cost ~30 % of the step time)."""
 
 
-def _slim_info_class():
-    import gymnasium as gym
+class SlimInfo(gym.Wrapper):
+    """Keep only the scalar ``info`` entries in :data:`TRAIN_INFO_KEYS`."""
 
-    class SlimInfo(gym.Wrapper):
-        """Keep only the scalar ``info`` entries in :data:`TRAIN_INFO_KEYS`."""
+    def reset(self, **kw):
+        obs, info = self.env.reset(**kw)
+        return obs, {k: info[k] for k in TRAIN_INFO_KEYS if k in info}
 
-        def reset(self, **kw):
-            obs, info = self.env.reset(**kw)
-            return obs, {k: info[k] for k in TRAIN_INFO_KEYS if k in info}
-
-        def step(self, action):
-            obs, r, term, trunc, info = self.env.step(action)
-            return obs, r, term, trunc, {k: info[k] for k in TRAIN_INFO_KEYS if k in info}
-
-    return SlimInfo
+    def step(self, action):
+        obs, r, term, trunc, info = self.env.step(action)
+        return obs, r, term, trunc, {k: info[k] for k in TRAIN_INFO_KEYS if k in info}
 
 
 def make_single_env(env_id: str, env_kwargs: dict, seed: int | None = None, monitor: bool = True,
                     slim_info: bool = False):
     """One environment (module-level so SubprocVecEnv can pickle it under forkserver/spawn)."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    import gymnasium as gym
-
-    import mepam_env  # noqa: F401  (registers MEPaM-Haptic-v0 in this process)
-
+    os.environ.setdefault("MUJOCO_GL", "egl")  # before gym.make imports mujoco (through mepam_env.env)
     env = gym.make(env_id, **env_kwargs)
     if slim_info:
-        env = _slim_info_class()(env)
+        env = SlimInfo(env)
     if monitor:
-        from stable_baselines3.common.monitor import Monitor
+        from stable_baselines3.common.monitor import Monitor  # SB3: see the note at the top
 
         env = Monitor(env)
     if seed is not None:
@@ -86,18 +90,13 @@ def make_single_env(env_id: str, env_kwargs: dict, seed: int | None = None, moni
 
 
 def _thunk(env_id, env_kwargs, seed, slim_info=True):
-    import multiprocessing
-
     if multiprocessing.parent_process() is not None:  # a SubprocVecEnv worker: leave Ctrl-C to the learner
-        import signal
-
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     return make_single_env(env_id, env_kwargs, seed, slim_info=slim_info)
 
 
 def is_image_obs(space) -> bool:
-    from gymnasium import spaces
-    from stable_baselines3.common.preprocessing import is_image_space
+    from stable_baselines3.common.preprocessing import is_image_space  # SB3: see the note at the top
 
     if isinstance(space, spaces.Dict):
         return any(is_image_space(s) for s in space.spaces.values())
@@ -106,8 +105,7 @@ def is_image_obs(space) -> bool:
 
 def norm_obs_keys(space, configured):
     """VecNormalize keys of a Dict observation: the configured ones, else every non-image Box key."""
-    from gymnasium import spaces
-    from stable_baselines3.common.preprocessing import is_image_space
+    from stable_baselines3.common.preprocessing import is_image_space  # SB3: see the note at the top
 
     if not isinstance(space, spaces.Dict):
         return None
@@ -119,8 +117,6 @@ def norm_obs_keys(space, configured):
 def algo_gamma(cfg: RunConfig) -> float:
     if "gamma" in cfg.hyperparams:
         return float(cfg.hyperparams["gamma"])
-    import inspect
-
     p = inspect.signature(cfg.algo_class.__init__).parameters.get("gamma")
     return float(p.default) if p is not None and p.default is not inspect.Parameter.empty else 0.99
 
@@ -133,7 +129,8 @@ def build_vec_env(cfg: RunConfig, env_kwargs: dict, n_envs: int, seed: int, vec_
     ``training=False``: the statistics are frozen and rewards are not normalised (evaluation).
     ``slim_info``: only the scalar info entries of :data:`TRAIN_INFO_KEYS` (faster).
     """
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize, VecTransposeImage
+    from stable_baselines3.common.vec_env import (DummyVecEnv, SubprocVecEnv, VecNormalize,  # SB3: note at the top
+                                                  VecTransposeImage)
 
     fns = [partial(_thunk, cfg.env_id, env_kwargs, seed + i, slim_info) for i in range(n_envs)]
     kind = vec_env or cfg.vec_env
@@ -186,8 +183,6 @@ def load_run(run_dir: str | Path, which: str = "final", device: str = "cpu") -> 
     model = cfg.algo_class.load(str(model_path), device=device)
     vn = None
     if vn_path.exists():
-        import pickle
-
         with open(vn_path, "rb") as f:
             vn = pickle.load(f)  # VecNormalize without a venv: only its statistics are used
         vn.training = False
@@ -196,7 +191,5 @@ def load_run(run_dir: str | Path, which: str = "final", device: str = "cpu") -> 
 
 
 def write_summary(run_dir: Path, **kw) -> None:
-    import yaml
-
     with open(run_dir / SUMMARY_FILE, "w") as f:
         yaml.safe_dump(kw, f, sort_keys=False)

@@ -14,32 +14,40 @@ from __future__ import annotations
 import argparse
 import os
 import shlex
+import signal
 import sys
 import time
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import torch  # noqa: E402
+import yaml  # noqa: E402
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback  # noqa: E402
+
 from .config import ConfigError, RunConfig, apply_overrides, dump_config, load_raw, parse_config  # noqa: E402
 from .runs import (BEST_VECNORM_FILE, COMMAND_FILE, CONFIG_FILE, MODEL_FILE, VECNORM_FILE,  # noqa: E402
                    build_vec_env, default_run_dir, write_summary)
 
 
+class SaveVecNormalize(BaseCallback):
+    """On a new best model: save the VecNormalize statistics next to best_model.zip (in ``run_dir``)."""
+
+    def __init__(self, run_dir: Path) -> None:
+        super().__init__()
+        self.run_dir = Path(run_dir)
+
+    def _on_step(self) -> bool:
+        vn = self.model.get_vec_normalize_env()
+        if vn is not None:
+            vn.save(str(self.run_dir / BEST_VECNORM_FILE))
+        return True
+
+
 def _callbacks(cfg: RunConfig, run_dir: Path, eval_env):
-    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
-
-    class SaveVecNormalize(BaseCallback):
-        """On a new best model: save the VecNormalize statistics next to best_model.zip."""
-
-        def _on_step(self) -> bool:
-            vn = self.model.get_vec_normalize_env()
-            if vn is not None:
-                vn.save(str(run_dir / BEST_VECNORM_FILE))
-            return True
-
     cbs = []
     if cfg.eval.enabled and eval_env is not None:
-        cbs.append(EvalCallback(eval_env, callback_on_new_best=SaveVecNormalize(),
+        cbs.append(EvalCallback(eval_env, callback_on_new_best=SaveVecNormalize(run_dir),
                                 n_eval_episodes=cfg.eval.n_episodes, eval_freq=max(cfg.eval.freq // cfg.n_envs, 1),
                                 log_path=str(run_dir / "eval"), best_model_save_path=str(run_dir),
                                 deterministic=cfg.eval.deterministic, verbose=cfg.verbose))
@@ -68,8 +76,6 @@ def train(cfg: RunConfig, run_dir: str | Path | None = None, command: str | None
     (run_dir / COMMAND_FILE).write_text(f"cd {shlex.quote(os.getcwd())} && {cmd}\n")
 
     if cfg.torch_threads is not None:
-        import torch
-
         torch.set_num_threads(cfg.torch_threads)
     algo = cfg.algo_class
     env = build_vec_env(cfg, cfg.env_kwargs, cfg.n_envs, cfg.seed)
@@ -132,8 +138,6 @@ def main(argv=None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     if args.print_config:
-        import yaml
-
         print(yaml.safe_dump(cfg.to_dict(), sort_keys=False, default_flow_style=None), end="")
         return 0
     _interrupt_on_signals()
@@ -145,7 +149,6 @@ def _interrupt_on_signals() -> None:
     """SIGINT and SIGTERM raise KeyboardInterrupt in the learner (so the model is saved), also when the
     shell started us in the background with SIGINT ignored. SubprocVecEnv workers ignore SIGINT, so a
     terminal Ctrl-C (sent to the whole process group) does not kill them before the save."""
-    import signal
 
     def handler(signum, frame):
         raise KeyboardInterrupt(signal.Signals(signum).name)

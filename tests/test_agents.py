@@ -74,6 +74,42 @@ def test_set_override_types():
         apply_overrides(raw, ["n_envs"])
 
 
+def test_field_types_from_annotations():
+    """Types come from the dataclass annotations (``float | None``, ``list | None``, ``int | None``)."""
+    raw = load_raw(CONFIGS / "ppo_residual_plucker.yaml")
+    cfg = parse_config(apply_overrides(raw, ["normalize.gamma=null", "normalize.epsilon=1e-6", "normalize.clip_obs=5",
+                                             "normalize.norm_obs_keys=null", "torch_threads=null", "eval.freq=100.0"]))
+    assert cfg.normalize.gamma is None and cfg.normalize.norm_obs_keys is None and cfg.torch_threads is None
+    assert cfg.normalize.epsilon == 1e-6 and isinstance(cfg.normalize.clip_obs, float) and cfg.eval.freq == 100
+    cfg = parse_config(apply_overrides(raw, ["normalize.gamma=0.9", "normalize.norm_obs_keys=[proprio]",
+                                             "torch_threads=2"]))
+    assert cfg.normalize.gamma == 0.9 and cfg.normalize.norm_obs_keys == ["proprio"] and cfg.torch_threads == 2
+    for override, message in (("normalize.gamma=fast", "normalize.gamma must be a number"),
+                              ("normalize.norm_obs_keys=proprio", "normalize.norm_obs_keys must be a list"),
+                              ("torch_threads=1.5", "torch_threads must be an integer"),
+                              ("normalize.clip_obs=null", "normalize.clip_obs must not be null"),
+                              ("env_kwargs=3", "env_kwargs must be a mapping"), ("name=[a]", "name must be a string")):
+        with pytest.raises(ConfigError, match=message.replace(".", r"\.")):
+            parse_config(apply_overrides(raw, [override]))
+
+
+def test_env_public_action_scale_and_init_kwargs():
+    from mepam_env.env import MEPaMHapticEnv
+
+    env = MEPaMHapticEnv(residual_force_n=3.0, pose_source="oracle")
+    try:
+        s = env.action_scale
+        assert s.shape == (6,) and list(s) == [3.0] * 3 + [0.1] * 3
+        s[:] = 0.0  # a copy: the env's scale is unchanged
+        assert env.action_scale[0] == 3.0
+        kw = env.init_kwargs
+        assert kw["residual_force_n"] == 3.0 and kw["pose_source"] == "oracle"
+        kw["residual_force_n"] = 0.0
+        assert env.init_kwargs["residual_force_n"] == 3.0
+    finally:
+        env.close()
+
+
 def test_activation_whitelist_and_algo_lookup():
     import torch.nn as nn
 

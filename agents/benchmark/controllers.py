@@ -42,14 +42,26 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import multiprocessing as mp
 import os
 from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
+os.environ.setdefault("MUJOCO_GL", "egl")  # read once, when mujoco is imported (by mepam_env.env, below)
 
-from . import report as R
-from .traces import PoseRecorder, commanded_wrench, energy_balance, energy_created_j, step_response
+import numpy as np  # noqa: E402
+
+from agents.baselines import DampedInertiaResidual, ZeroResidual  # noqa: E402
+from agents.metrics import NormalizedAgent, run_episode  # noqa: E402
+from agents.runs import load_run  # noqa: E402  (imports torch / SB3 only when a run is loaded)
+from mepam_env.env import HELD_OUT_PROFILES, MEPaMHapticEnv  # noqa: E402
+from mepam_env.haptics import HOME_CENTROID_M, PlaneWall, Sphere, Spring  # noqa: E402
+
+from . import report as R  # noqa: E402
+from .controllers_plots import make_plots  # noqa: E402
+from .optional import has_image_extraction  # noqa: E402
+from .traces import PoseRecorder, commanded_wrench, energy_balance, energy_created_j, step_response  # noqa: E402
 
 SOURCES: dict[str, dict] = {
     "oracle": {"pose_source": "oracle"},
@@ -77,16 +89,8 @@ QUICK = dict(sources=("oracle", "encoder", "vision none", "vision paper", "visio
              profiles=("ramp", "chirp"), tasks=("wall", "spring"), seeds=1, episode_s=1.5)
 
 
-def has_image_extraction() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("mepam_env.vision.extraction") is not None
-
-
 def make_task(name: str):
     """The benchmark's virtual environments (module docstring), built around the home centroid."""
-    from mepam_env.haptics import HOME_CENTROID_M, PlaneWall, Sphere, Spring
-
     c = np.asarray(HOME_CENTROID_M, float)
     if name == "wall":
         return PlaneWall(point_m=(c[0], c[1], c[2] - 0.003))
@@ -104,8 +108,6 @@ _RUN_CACHE: dict[str, tuple] = {}
 
 def _load_run(path: str):
     if path not in _RUN_CACHE:
-        from agents.runs import load_run
-
         _RUN_CACHE[path] = load_run(path)
     return _RUN_CACHE[path]
 
@@ -123,16 +125,13 @@ def controller_env_kwargs(controller: str, runs: dict[str, str]) -> dict:
 
 
 def make_agent(controller: str, env, runs: dict[str, str]):
-    from agents.baselines import DampedInertiaResidual, ZeroResidual
-    from agents.metrics import NormalizedAgent
-
     u = env.unwrapped
     if controller == "zero":
         return ZeroResidual(env.action_space)
     if controller == "handwritten":
         if u.action_mode != "residual":
             raise ValueError("the hand-written residual needs action_mode='residual'")
-        s = u._action_scale
+        s = u.action_scale
         return DampedInertiaResidual(env.action_space, residual_force_n=float(s[0]), residual_moment_nm=float(s[3]),
                                      control_dt_s=u.dt)
     model, vn, _ = _load_run(runs[controller])
@@ -143,10 +142,6 @@ def make_agent(controller: str, env, runs: dict[str, str]):
 
 def run_job(job: dict) -> dict:
     """One episode of the grid -> metrics (and arrays for the plots when ``job['keep']``)."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    from agents.metrics import run_episode
-    from mepam_env.env import MEPaMHapticEnv
-
     out = {k: job[k] for k in ("source", "controller", "task", "profile", "seed")}
     try:
         kw = {**controller_env_kwargs(job["controller"], job["runs"]), **SOURCES[job["source"]], **RESET_NOISE}
@@ -203,9 +198,6 @@ def build_jobs(sources, controllers, tasks, profiles, seeds: int, episode_s: flo
 def run_jobs(jobs: list, workers: int) -> list:
     if workers <= 1:
         return [run_job(j) for j in R.progress(jobs, "controllers")]
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
         return list(R.progress(ex.map(run_job, jobs), "controllers", total=len(jobs)))
 
@@ -289,10 +281,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mepam_env.env import HELD_OUT_PROFILES
-
-    from .controllers_plots import make_plots
-
     total = R.Stopwatch()
     out = R.ensure_dir(args.out)
     q = QUICK if args.quick else {}
@@ -311,8 +299,6 @@ def run(args: argparse.Namespace) -> int:
     for path in args.runs:
         runs[run_label(path)] = path
         if args.run_model != "final":
-            from agents.runs import load_run
-
             _RUN_CACHE[path] = load_run(path, which=args.run_model)
     controllers = list(args.controllers) + list(runs)
     print(R.cpu_summary())

@@ -24,6 +24,8 @@ EXACT = 1e-9
 
 
 def _plt():
+    # Lazy: agents.benchmark.controllers imports this module, and so does every --workers process
+    # (spawn), which never plots; importing matplotlib costs ~1-3 s there.
     import matplotlib
 
     matplotlib.use("Agg")

@@ -18,7 +18,6 @@ the info wrenches, uncaught exceptions (the env is rebuilt after one) and termin
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import math
 import time
@@ -26,20 +25,22 @@ import traceback
 from collections import Counter
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
+import mepam_env  # noqa: F401  (registers MEPaM-Haptic-v0 for gym.make)
+from mepam_env.env import MEPaMHapticEnv
+from mepam_env.haptics import DEFAULT_CONTROL_DT_S, list_profiles, list_virtual_envs
+
 from . import report as R
+from .optional import has_image_extraction
 
 TARGET_STEPS_PER_S = 10_000.0
 TARGET_RATIO = 0.4
 MEPAM_ID = "MEPaM-Haptic-v0"
 REFERENCE_ID = "Reacher-v5"
-CONTROL_HZ = 1000.0
-
-
-def has_image_extraction() -> bool:
-    """True when ``mepam_env.vision.extraction`` (needed by pose_source='vision_image') exists."""
-    return importlib.util.find_spec("mepam_env.vision.extraction") is not None
+CONTROL_HZ = 1.0 / DEFAULT_CONTROL_DT_S
+"""The env's default control rate (1 kHz: 1 step = 1 ms simulated)."""
 
 
 def speed_configs(quick: bool, steps: int | None = None) -> list[dict]:
@@ -68,10 +69,6 @@ class SpeedRun:
     """One environment, warmed up, timed repeat by repeat (:meth:`time_once`)."""
 
     def __init__(self, env_id: str, kwargs: dict, seed: int = 0, warmup: int = 200) -> None:
-        import gymnasium as gym
-
-        import mepam_env  # noqa: F401  (registers the id)
-
         self.env = gym.make(env_id, disable_env_checker=True, **kwargs)
         self.env.reset(seed=seed)
         self.env.action_space.seed(seed)
@@ -150,9 +147,6 @@ def _nonfinite(x) -> int:
 
 def run_sweep_cell(cell: dict, seed: int) -> dict:
     """Random actions on one cell; returns counts (see the module docstring)."""
-    from mepam_env.env import MEPaMHapticEnv
-    from mepam_env.haptics import list_profiles, list_virtual_envs
-
     kwargs = dict(obs_mode=cell["obs_mode"], action_mode=cell["action_mode"], pose_source=cell["pose_source"],
                   task=tuple(list_virtual_envs()), profile=tuple(list_profiles()), episode_length_s=SWEEP_EPISODE_S)
     res = {"nan_obs": 0, "nan_reward": 0, "nan_info": 0, "exceptions": 0, "episodes": 0, "steps": 0,

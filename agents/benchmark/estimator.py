@@ -29,19 +29,24 @@ from pathlib import Path
 
 import numpy as np
 
+from mepam_env.kinematics import sample_workspace_poses
+from mepam_env.vision import PinholeCamera, estimate_pose_from_lines
+from mepam_env.vision.filtering import PoseFilter, exp_rotation, log_rotation
+from mepam_env.vision.refine import EdgeObservations, gaussian_edge_points, refine_pose
+from mepam_env.vision.uncertainty import crlb, observability_map
+
+from . import estimator_filter as F
+from . import estimator_plots as EP
 from . import report as R
 
 SIGMAS_PX = (0.1, 0.3, 1.0)
-ENCODER_RESOLUTION_RAD = 2.0 * math.pi / 16384
-"""Encoder quantum of the fusion row (4096 lines, x4 quadrature); sigma = quantum / sqrt(12)."""
-FILTER_SETTINGS = (("light", 1e-2, 50.0), ("default", 1e-4, 0.5), ("heavy", 1e-6, 5e-3))
+_DEFAULT_FILTER = PoseFilter()
+FILTER_SETTINGS = (("light", 1e-2, 50.0), ("default", _DEFAULT_FILTER.accel_psd, _DEFAULT_FILTER.angular_accel_psd),
+                   ("heavy", 1e-6, 5e-3))
 """(label, accel_psd m^2/s^3, angular_accel_psd rad^2/s^3); "default" is PoseFilter's default."""
 
 
 def cameras():
-    from mepam_env.vision import PinholeCamera
-    from mepam_env.vision.filtering import exp_rotation
-
     cam = PinholeCamera()
     return (
         ("default", cam),
@@ -52,8 +57,7 @@ def cameras():
 
 
 def _theta_err(est, true) -> np.ndarray:
-    from mepam_env.vision.filtering import log_rotation
-
+    """6-vector error ``[p_est - p_true, log(R_est R_true^T)]`` (m, rad): the tangent-space error of the NEES."""
     return np.concatenate([est.position - true.position, log_rotation(est.rotation @ true.rotation.T)])
 
 
@@ -63,10 +67,6 @@ def _theta_err(est, true) -> np.ndarray:
 def accuracy_study(poses, rng, draws: int = 1) -> tuple[list[dict], dict]:
     """Per sigma: RMSEs of the three estimators over ``draws`` noise draws per pose, the CRLB,
     and the refined-points / CRLB ratios with their standard errors (delta method)."""
-    from mepam_env.vision import estimate_pose_from_lines
-    from mepam_env.vision.refine import gaussian_edge_points, refine_pose
-    from mepam_env.vision.uncertainty import crlb
-
     bounds = np.array([crlb(p, sigma_px=1.0) for p in R.progress(poses, desc="CRLB")])
     tr_pos, tr_ori = np.trace(bounds[:, :3, :3], axis1=1, axis2=2), np.trace(bounds[:, 3:, 3:], axis1=1, axis2=2)
     names = ("closed form", "refined (lines)", "refined (points)")
@@ -121,11 +121,6 @@ def accuracy_table(rows: list[dict]) -> tuple[list[str], list[list]]:
 
 
 def speed_study(pose, quick: bool) -> list[list]:
-    from mepam_env.vision import estimate_pose_from_lines
-    from mepam_env.vision.filtering import PoseFilter
-    from mepam_env.vision.refine import EdgeObservations, gaussian_edge_points, refine_pose
-    from mepam_env.vision.uncertainty import crlb
-
     nb = 10 if quick else 30
     ep = gaussian_edge_points(pose, sigma_px=1.0, rng=np.random.default_rng(0))  # timing only
     cf = estimate_pose_from_lines(ep.lines)
@@ -155,9 +150,6 @@ def speed_study(pose, quick: bool) -> list[list]:
 
 
 def observability_study(out: Path) -> tuple[list[list], list[Path], dict]:
-    from mepam_env.vision.uncertainty import observability_map
-
-    from . import estimator_plots as EP
 
     maps = [(name, observability_map(cam, sigma_px=1.0)) for name, cam in R.progress(cameras(), desc="maps")]
     rows = []
@@ -198,10 +190,6 @@ def _emit(out: Path, stem: str, title: str, headers, rows, align=None) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mepam_env.kinematics import sample_workspace_poses
-
-    from . import estimator_filter as F
-    from . import estimator_plots as EP
 
     n_poses = 40 if args.quick and args.n_poses == 200 else args.n_poses
     draws = 1 if args.quick and args.draws == 3 else args.draws

@@ -7,11 +7,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import report as R
+from mepam_env.haptics import DEFAULT_CONTROL_DT_S
+from mepam_env.vision import estimate_pose_from_lines
+from mepam_env.vision.filtering import PoseFilter, encoder_measurement, log_rotation
+from mepam_env.vision.refine import gaussian_edge_points, refine_pose
 
-CONTROL_HZ = 1000.0
+from . import report as R
+from .trajectory import actuator_trajectory, tracked_poses
+
+CONTROL_HZ = 1.0 / DEFAULT_CONTROL_DT_S
+"""Rate of the truth and of the controller's view (the haptic loop, 1 kHz)."""
 WARMUP_S = 1.0
 """Start-up left out of the statistics."""
+ENCODER_RESOLUTION_RAD = 2.0 * math.pi / 16384
+"""Encoder quantum of the fusion row (4096 lines, x4 quadrature); sigma = quantum / sqrt(12)."""
 
 
 @dataclass
@@ -29,25 +38,13 @@ class Run:
 
 def sinusoid_trajectory(omega_rad_s: float, duration_s: float):
     """The paper's ``q(t) = q0 + k (1 - cos(omega t))`` at 1 kHz and its true poses (FK tracked)."""
-    from mepam_env.kinematics import forward_kinematics, home_pose, inverse_kinematics
-
-    from .pose import RATE_AMPLITUDES
-
     t = np.arange(int(round(duration_s * CONTROL_HZ)) + 1) / CONTROL_HZ
-    prev = home_pose()
-    q = inverse_kinematics(prev)[None, :] + RATE_AMPLITUDES[None, :] * (1.0 - np.cos(omega_rad_s * t))[:, None]
-    poses = []
-    for qk in q:
-        prev = forward_kinematics(qk, near=prev)
-        poses.append(prev)
-    return t, q, poses
+    q = actuator_trajectory(t, omega_rad_s)
+    return t, q, tracked_poses(q)
 
 
 def camera_frames(poses, every: int, sigma_px: float, rng) -> dict:
     """Refined-points estimates (pose, covariance) at samples ``k % every == 0``; None on failure."""
-    from mepam_env.vision import estimate_pose_from_lines
-    from mepam_env.vision.refine import gaussian_edge_points, refine_pose
-
     frames, prev = {}, None
     for k in R.progress(range(0, len(poses), every), desc="camera frames"):
         ep = gaussian_edge_points(poses[k], sigma_px=sigma_px, rng=rng)
@@ -59,8 +56,6 @@ def camera_frames(poses, every: int, sigma_px: float, rng) -> dict:
 
 
 def _signal(poses, r0) -> np.ndarray:
-    from mepam_env.vision.filtering import log_rotation
-
     return np.array([np.concatenate([p.position, log_rotation(p.rotation @ r0.T)]) for p in poses])
 
 
@@ -92,10 +87,6 @@ def _stats(label: str, est: list, truth: list, true_sig: np.ndarray, r0) -> Run:
 
 def track(poses, q, frames: dict, every: int, settings, encoder_settings=()) -> list[Run]:
     """Held frames, and a PoseFilter per setting (plus encoder fusion for ``encoder_settings``)."""
-    from mepam_env.vision.filtering import PoseFilter, encoder_measurement
-
-    from .estimator import ENCODER_RESOLUTION_RAD
-
     if frames.get(0) is None:
         raise RuntimeError("the first camera frame failed: cannot start the filter")
     r0 = poses[0].rotation

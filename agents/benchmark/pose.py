@@ -2,7 +2,7 @@
 
 Trajectory (paper section IV): from ``X_d0 = [0, 0, 0.180, -pi/4, 0, 0]``,
 ``q0 = IK(X_d0)`` and actuator rates ``q_dot = k sin t`` with
-``k = [0.001, 0.001, 0.001, 0.1, 0.05, 0.01]`` (order q1a, q1b, q2a, q2b, q3a, q3b),
+``k`` = :data:`.trajectory.RATE_AMPLITUDES` (order q1a, q1b, q2a, q2b, q3a, q3b),
 so ``q(t) = q0 + k (1 - cos t)``, 10 s at 1 kHz (10,001 samples; ``--quick``:
 100 Hz). The true pose is ``forward_kinematics(q(t), near=previous true pose)``.
 
@@ -27,10 +27,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import report as R
+from mepam_env.kinematics import forward_kinematics, inverse_kinematics, jacobian
+from mepam_env.vision import estimate_pose_from_lines, estimate_poses_from_lines, leg_edge_lines
 
-RATE_AMPLITUDES = np.array([0.001, 0.001, 0.001, 0.1, 0.05, 0.01])
-"""k of ``q_dot = k sin t`` (rad/s), order [q1a, q1b, q2a, q2b, q3a, q3b]."""
+from . import pose_plots as P
+from . import report as R
+from .trajectory import actuator_trajectory, tracked_poses
 
 DURATION_S = 10.0
 NOISE_MODELS: tuple[tuple[str, object], ...] = (
@@ -82,23 +84,15 @@ class Track:
 
 def make_trajectory(rate_hz: float, duration_s: float = DURATION_S, params=None) -> Trajectory:
     """The paper's actuator trajectory and its true poses (FK tracked from X_d0)."""
-    from mepam_env.kinematics import forward_kinematics, home_pose, inverse_kinematics
-
     n = int(round(duration_s * rate_hz)) + 1
     t = np.linspace(0.0, duration_s, n)
-    prev = home_pose(params)
-    q = inverse_kinematics(prev, params)[None, :] + RATE_AMPLITUDES[None, :] * (1.0 - np.cos(t))[:, None]
-    poses = []
-    for qk in R.progress(q, desc="true poses (FK)"):
-        prev = forward_kinematics(qk, params, near=prev)
-        poses.append(prev)
+    q = actuator_trajectory(t, 1.0, params)
+    poses = tracked_poses(q, params, desc="true poses (FK)")
     return Trajectory(t, q, poses, np.array([p.to_vector() for p in poses]))
 
 
 def track_noise_model(traj: Trajectory, label: str, noise, rng: np.random.Generator) -> Track:
     """Generate the lines for every true pose and track the pose estimate along the trajectory."""
-    from mepam_env.vision import estimate_pose_from_lines, leg_edge_lines
-
     n = len(traj.t)
     lines = np.zeros((n, 3, 2, 3))
     est_vec = np.full((n, 6), np.nan)
@@ -159,8 +153,6 @@ def accuracy_rows(tracks: list[Track]) -> tuple[list[list], list[list]]:
 
 def batch_consistency(tracks: list[Track]) -> dict:
     """Batched (working mode) vs tracked single-sample estimates on the same lines."""
-    from mepam_env.vision import estimate_poses_from_lines
-
     out = {}
     for tr in tracks:
         b = estimate_poses_from_lines(tr.lines)
@@ -172,9 +164,6 @@ def batch_consistency(tracks: list[Track]) -> dict:
 
 def speed_benchmark(traj: Trajectory, tracks: list[Track], batch_n: int, quick: bool) -> list[dict]:
     """Per-call times of the estimator and the kinematics, and the batched estimator's rate."""
-    from mepam_env.kinematics import forward_kinematics, inverse_kinematics, jacobian
-    from mepam_env.vision import estimate_pose_from_lines, estimate_poses_from_lines, leg_edge_lines
-
     nb = 10 if quick else 30
     mid = len(traj.t) // 2
     pose, q = traj.poses[mid], traj.q[mid]
@@ -224,8 +213,6 @@ def speed_table_rows(rows: list[dict]) -> list[list]:
 
 def make_figures(traj: Trajectory, tracks: list[Track], out: Path) -> list[Path]:
     """Figs 10-12 (no noise), 13-15 (paper noise) and the all-models overview."""
-    from . import pose_plots as P
-
     by_label = {tr.label: tr for tr in tracks}
     files = []
     for first_fig, label, what in ((10, "none", "without noise"), (13, "paper", "with the paper's 1-pixel noise")):

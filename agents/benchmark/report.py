@@ -16,6 +16,11 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+try:
+    from tqdm import tqdm
+except ImportError:  # pragma: no cover - tqdm is a dependency
+    tqdm = None
+
 # ---- formatting ----------------------------------------------------------------
 
 
@@ -192,8 +197,6 @@ class Stopwatch:
 
 def progress(iterable: Iterable, desc: str, total: int | None = None, **kwargs: Any):
     """A tqdm progress bar on stderr (cleared when done); plain iterable if tqdm is missing."""
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover - tqdm is a dependency
+    if tqdm is None:  # pragma: no cover - tqdm is a dependency
         return iterable
     return tqdm(iterable, desc=desc, total=total, leave=False, dynamic_ncols=True, **kwargs)

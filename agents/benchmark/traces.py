@@ -53,7 +53,7 @@ class PoseRecorder:
         if t == 0:
             self._c, self._r = [], []
             self.venv = u.scenario.venv
-            self.action_scale = np.asarray(u._action_scale, float).copy()  # read-only use of the env's scale
+            self.action_scale = u.action_scale  # (a copy)
             self.action_mode = u.action_mode
         pose = u.physics.true_pose()
         self._c.append(pose.centroid(u.params))

@@ -32,9 +32,17 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
+os.environ.setdefault("MUJOCO_GL", "egl")  # read once, when mujoco is imported (by mepam_env.sim, below)
 
-from . import report as R
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from mepam_env.kinematics import sample_workspace_poses  # noqa: E402
+from mepam_env.sim import MEPaMSim  # noqa: E402
+from mepam_env.vision import (ExtractionSettings, estimate_pose_from_lines, extract_leg_lines,  # noqa: E402
+                              leg_edge_lines, line_distance_px)
+
+from . import report as R  # noqa: E402
 
 RESOLUTIONS = ((2048, 1536), (640, 480))
 LEG_BGR = ((60, 60, 255), (60, 220, 60), (255, 140, 40))  # leg 1 red, 2 green, 3 blue (BGR)
@@ -47,15 +55,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the pose sampler")
 
 
-def _angle_rad(r_est, r_true) -> float:
-    c = (np.trace(r_est @ r_true.T) - 1.0) / 2.0
-    return float(math.acos(max(-1.0, min(1.0, c))))
-
-
 def _errors(est, pose) -> tuple[float, float]:
+    """(position error m, geodesic angle rad) of an estimate (``Pose.error_to``); NaNs when it failed."""
     if not est.ok:
         return math.nan, math.nan
-    return float(np.linalg.norm(est.pose.position - pose.position)), _angle_rad(est.pose.rotation, pose.rotation)
+    return est.pose.error_to(pose)
 
 
 # ---- 1 + 2: accuracy ------------------------------------------------------------------
@@ -63,9 +67,6 @@ def _errors(est, pose) -> tuple[float, float]:
 
 def accuracy_study(sim, poses, width: int, height: int) -> dict:
     """Per-pose errors of extraction (with / without leg-end fit) and paper noise at one resolution."""
-    from mepam_env.vision import ExtractionSettings, estimate_pose_from_lines, extract_leg_lines, leg_edge_lines
-    from mepam_env.vision.extraction import line_distance_px
-
     cam = sim.camera.scaled(width, height)
     no_cap = ExtractionSettings(cap_refine=False)
     rows = []
@@ -146,10 +147,6 @@ def _median_ms(fn, n: int) -> float:
 
 
 def speed_study(sim, poses, n_frames: int) -> list[dict]:
-    import cv2
-
-    from mepam_env.vision import estimate_pose_from_lines, extract_leg_lines
-
     out = []
     default_threads = cv2.getNumThreads()
     for width, height in RESOLUTIONS:
@@ -231,10 +228,6 @@ def speed_table(speed, render_1t) -> tuple[list[str], list[list]]:
 
 def save_overlay(sim, pose, path: Path) -> None:
     """Rendered 2048 x 1536 frame (shown at half size) with the extracted edges, and a 4x zoom on leg 1's end."""
-    import cv2
-
-    from mepam_env.vision import extract_leg_lines
-
     sim.set_pose(pose)
     img = sim.render_camera()
     ext = extract_leg_lines(img, sim.camera)
@@ -277,10 +270,6 @@ def save_overlay(sim, pose, path: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    from mepam_env.kinematics import sample_workspace_poses
-    from mepam_env.sim import MEPaMSim
-
     n = 10 if args.quick else args.n_poses
     out = R.ensure_dir(args.out)
     poses = sample_workspace_poses(np.random.default_rng(args.seed), n)

@@ -22,7 +22,7 @@ stored energy; ideal wall: G <= 0). ``max G`` is the largest transient excess (a
 wall stores, unopposed, the energy of its first contact period, a few uJ); the
 verdict "passive" is ``G(end) <= 0``: over the episode, the sampled wall dissipated
 at least what it created.
-Plot: penetration and felt vs ideal force over time, ``wall_5000.png``.
+Plot: penetration and felt vs ideal force over time, ``wall_5000.png`` (:mod:`.wall_plots`).
 """
 
 from __future__ import annotations
@@ -33,8 +33,15 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.baselines import ZeroResidual
+from agents.metrics import run_episode
+from mepam_env.env import MEPaMHapticEnv
+from mepam_env.haptics import (DEFAULT_CONTROL_DT_S, HOME_CENTROID_M, PASSIVITY_MARGIN, PlaneWall, make_profile,
+                              passivity_min_damping)
+
 from . import report as R
 from .traces import PoseRecorder, commanded_wrench, energy_balance, energy_created_j, step_response, window_mean
+from .wall_plots import plot_dynamic
 
 SETTLE_WINDOW_S = 0.5
 STATIC_TOLERANCE = 0.02
@@ -52,19 +59,12 @@ noise-free camera (250 Hz, 4 ms latency by default) and the same without latency
 
 def start_centroid():
     """Centroid at reset with no reset noise (the home pose)."""
-    from mepam_env.haptics import HOME_CENTROID_M
-
     return np.array(HOME_CENTROID_M, float)
 
 
 def wall_episode(stiffness: float, damping: float, gap_m: float, env_kw: dict, profile_kw: dict,
                  episode_s: float, seed: int) -> dict:
     """One episode against a floor ``gap_m`` below the start centroid with the zero residual."""
-    from agents.baselines import ZeroResidual
-    from agents.metrics import run_episode
-    from mepam_env.env import MEPaMHapticEnv
-    from mepam_env.haptics import PlaneWall, make_profile
-
     c = start_centroid()
     wall = PlaneWall(point_m=(c[0], c[1], c[2] - gap_m), normal=(0.0, 0.0, 1.0), stiffness_n_per_m=stiffness,
                      damping_ns_per_m=damping)
@@ -83,10 +83,8 @@ def wall_episode(stiffness: float, damping: float, gap_m: float, env_kw: dict, p
 # ---- (a) ------------------------------------------------------------------------------
 
 def static_accuracy(quick: bool, seeds: int, gap_m: float) -> list[dict]:
-    from mepam_env.haptics import PASSIVITY_MARGIN, passivity_min_damping
-
     k = 2000.0
-    b = PASSIVITY_MARGIN * passivity_min_damping(k, 1e-3)
+    b = PASSIVITY_MARGIN * passivity_min_damping(k, DEFAULT_CONTROL_DT_S)
     ramp, length = (0.5, 1.5) if quick else (1.0, 3.0)
     rows = []
     for label, env_kw in R.progress(SOURCES_A, "wall (a)"):
@@ -129,9 +127,7 @@ def a_table(rows: list[dict]) -> str:
 # ---- (b) ------------------------------------------------------------------------------
 
 def dynamic_response(quick: bool, gap_m: float) -> tuple[list[dict], dict]:
-    from mepam_env.haptics import PASSIVITY_MARGIN, passivity_min_damping
-
-    k, dt = 5000.0, 1e-3
+    k, dt = 5000.0, DEFAULT_CONTROL_DT_S
     kt2 = passivity_min_damping(k, dt)
     length = 1.5 if quick else 3.5
     cases = (("b = %g K T/2" % PASSIVITY_MARGIN, PASSIVITY_MARGIN * kt2), ("b = K T/2", kt2), ("b = 0", 0.0))
@@ -168,33 +164,6 @@ def b_table(rows: list[dict]) -> str:
                                          f"{r['energy_created_mj']:.4f}", f"{r['energy_max_at_s']:.3f}",
                                          f"{r['energy_final_mj']:+.4f}",
                                          "yes" if r["passive"] else "NO"] for r in rows])
-
-
-def plot_dynamic(traces: dict, path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
-    for label, ep in traces.items():
-        (line,) = ax[0].plot(ep["t"], ep["penetration_m"] * 1e3, lw=1, label=label)
-        ax[1].plot(ep["t"], ep["felt_n"], lw=1, color=line.get_color(), label=f"felt, {label}")
-        ax[1].plot(ep["t"], ep["ideal_n"], lw=1, ls="--", color=line.get_color(), label=f"ideal, {label}")
-        ax[2].plot(np.concatenate([[0.0], ep["t"]]), ep["energy_j"] * 1e3, lw=1, color=line.get_color(), label=label)
-    ax[0].set_ylabel("penetration (mm)")
-    ax[1].set_ylabel("normal force (N)")
-    ax[2].set_ylabel("energy balance G (mJ)\n> 0: energy created")
-    ax[2].axhline(0.0, color="k", lw=0.5)
-    ax[2].set_xlabel("time (s)")
-    ax[0].set_title("5,000 N/m wall at 1 kHz (oracle pose), fast push 0 -> 3 N in 50 ms")
-    for a in ax:
-        a.grid(alpha=0.3)
-        a.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

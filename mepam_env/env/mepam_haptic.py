@@ -230,6 +230,16 @@ class MEPaMHapticEnv(gym.Env):
         self._t = 0.0
         self._steps = 0
 
+    @property
+    def action_scale(self) -> np.ndarray:
+        """Copy of the (6,) action scale: residual / wrench modes N (force 0:3), N m (moment 3:6); torque mode N m."""
+        return self._action_scale.copy()
+
+    @property
+    def init_kwargs(self) -> dict:
+        """The constructor arguments as given."""
+        return dict(self._kwargs)
+
     # ------------------------------------------------------------------ reset / step
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
