@@ -284,6 +284,16 @@ class MEPaMHapticEnv(gym.Env):
         """The MuJoCo data (as Gymnasium's MuJoCo envs expose it)."""
         return self.sim.data
 
+    @property
+    def action_scale(self) -> np.ndarray:
+        """Copy of the (6,) action scale: residual / wrench modes N (force 0:3), N m (moment 3:6); torque mode N m."""
+        return self._action_scale.copy()
+
+    @property
+    def init_kwargs(self) -> dict:
+        """The constructor arguments as given."""
+        return dict(self._kwargs)
+
     # ------------------------------------------------------------------ reset / step
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode. ``options`` (all optional) picks its scenario instead of drawing it:
