@@ -3,7 +3,7 @@
 from .params import MEPaMParams
 from .pose import Pose
 
-__all__ = ["MEPaMParams", "Pose"]
+__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "MEPaMParams", "Pose", "VERSIONS", "max_episode_steps"]
 
 ENV_ID = "MEPaM-Haptic-v0"
 """The id to use (the newest version)."""
@@ -16,6 +16,12 @@ VERSIONS: dict[str, dict] = {
 """id -> the keyword arguments that pin that version's defaults (the class defaults are the newest
 version's; an older version lists every default that has changed since, so that its results
 reproduce). The env docstring's Version History says what changed."""
+
+
+def max_episode_steps(episode_length_s: float = EPISODE_LENGTH_S_DEFAULT, control_hz: float = CONTROL_HZ_DEFAULT) -> int:
+    """The ``max_episode_steps`` that matches an episode of ``episode_length_s`` (s) at ``control_hz`` (Hz):
+    pass it to ``gymnasium.make`` together with a non-default ``episode_length_s`` or ``control_hz``."""
+    return int(round(float(episode_length_s) * float(control_hz)))
 
 
 def _register() -> None:
