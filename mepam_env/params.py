@@ -41,6 +41,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from . import validation as _v
+
 LEG_ANGLES_RAD = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
 """alpha_i of the three legs (DESIGN.md section 1)."""
 
@@ -78,21 +80,21 @@ class MEPaMParams:
             "arm_a_mass_kg", "arm_b_mass_kg", "link_mass_kg", "sleeve_mass_kg",
             "platform_mass_kg",
         )
+        nonneg = ("motor_armature_kgm2", "joint_damping_nms", "gravity_m_s2")
         for f in fields(self):
             if f.name == "elbow_signs":
                 continue
             value = getattr(self, f.name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f"MEPaMParams.{f.name} must be a finite number, got {value!r}")
-        for name in positive:
-            if getattr(self, name) <= 0.0:
-                raise ValueError(f"MEPaMParams.{name} must be > 0, got {getattr(self, name)!r}")
+            if f.name in positive:
+                v = _v.positive("MEPaMParams", f.name, value)
+            elif f.name in nonneg:
+                v = _v.nonneg("MEPaMParams", f.name, value)
+            else:
+                v = _v.scalar("MEPaMParams", f.name, value)
+            object.__setattr__(self, f.name, v)  # numpy scalars become floats (hashing, packing)
         for name in ("belt_ratio_a", "belt_ratio_b"):
             if getattr(self, name) == 0.0:
-                raise ValueError(f"MEPaMParams.{name} must be non-zero, got 0")
-        for name in ("motor_armature_kgm2", "joint_damping_nms", "gravity_m_s2"):
-            if getattr(self, name) < 0.0:
-                raise ValueError(f"MEPaMParams.{name} must be >= 0, got {getattr(self, name)!r}")
+                raise ValueError(f"MEPaMParams.{name} must be a non-zero finite number, got 0")
         r_max = 0.5 * min(self.platform_side_m, self.link_length_m, self.arm_b_length_m)
         if not self.leg_radius_m < r_max:
             raise ValueError(
@@ -103,8 +105,11 @@ class MEPaMParams:
             raise ValueError(
                 f"MEPaMParams.universal_limit_rad must be in (0, pi/2) rad, got {self.universal_limit_rad!r}"
             )
-        signs = tuple(self.elbow_signs)
-        if len(signs) != 3 or any(s not in (-1, 1) for s in signs):
+        try:
+            signs = tuple(self.elbow_signs)
+        except TypeError:
+            signs = ()
+        if len(signs) != 3 or any(isinstance(s, bool) or not _v.is_number(s) or s not in (-1, 1) for s in signs):
             raise ValueError(f"MEPaMParams.elbow_signs must be three values in {{-1, +1}}, got {self.elbow_signs!r}")
         object.__setattr__(self, "elbow_signs", tuple(int(s) for s in signs))
 

@@ -49,7 +49,8 @@ TASK_CODES = tuple(list_virtual_envs())
 """``info["task_id"]`` is the index of the task's name here (-1: a custom VirtualEnv)."""
 PROFILE_CODES = tuple(list_profiles())
 """``info["profile_id"]`` is the index of the profile's name here (-1: a custom Profile)."""
-TERMINATION_CODES = {"physics_diverged": 1, "workspace": 2, "tilt": 4, "singularity": 8, "estimator": 16}
+TERMINATION_CODES = {"physics_diverged": 1, "workspace": 2, "tilt": 4, "singularity": 8, "estimator": 16,
+                     "loop_opened": 32}
 """Bits of ``info["termination_code"]``."""
 
 ZERO_TERMS = {"reward_transparency": 0.0, "reward_action": 0.0, "force_error_n": 0.0, "moment_error_nm": 0.0,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import fields, replace
 from typing import Any
 
 import gymnasium as gym
@@ -17,17 +17,17 @@ from ..kinematics.home import home_centroid, home_pose
 from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose, rotation_angle_rad
 from ..sim import DEFAULT_HAND, HandParams, MEPaMSim
-from ..sim.physics import TILT, WORKSPACE, Physics
+from ..sim.physics import LOOP_OPENED, TILT, WORKSPACE, Physics
 from ..vision.camera import DEFAULT_CAMERA, PinholeCamera
 from .observations import (OBS_MODES, PLUCKER_HIGH, PLUCKER_LOW, PLUCKER_OFFSETS, PLUCKER_SIZE, PROPRIO_START,
                            STATE_HIGH, STATE_LOW, STATE_SIZE, STATE_SLICES, observation_space)
 from ._kernels import as_action_array, clip_action, fill_plucker_obs
-from .info import PROFILE_CODES, TASK_CODES, build_info, check_info_mode, name_code
-from .rendering import AVAILABLE_RENDER_MODES, Renderer, check_render_args
+from .arguments import ACTION_MODES, check_arguments
+from .info import PROFILE_CODES, TASK_CODES, build_info, name_code
+from .rendering import AVAILABLE_RENDER_MODES, Renderer
 from .rewards import RewardConfig
 from .task import TRAIN_PROFILES, Scenario, parse_reset_options, with_user_arm
 
-ACTION_MODES = ("residual", "wrench", "torque")
 
 
 class MEPaMHapticEnv(gym.Env):
@@ -45,6 +45,10 @@ class MEPaMHapticEnv(gym.Env):
     the true pose.
 
     ## Action Space
+
+    Entries outside [-1, 1] are clipped (``info["action_clipped"]`` counts them);
+    an action that is not 6 finite real numbers raises ``ValueError`` (``TypeError``
+    for non-numbers: None, strings, complex).
 
     ``Box(-1, 1, (6,), float32)``, scaled by the mode (``action_mode``):
 
@@ -98,8 +102,12 @@ class MEPaMHapticEnv(gym.Env):
     ``workspace_radius_m`` from the home centroid, or tilt above ``max_tilt_rad``),
     approaches a serial or parallel singularity (cond(J_S) or cond(J_P) at the
     true pose above ``max_condition``, checked every ``condition_check_steps``), the
-    estimator fails for longer than ``estimator_timeout_s``, or the physics
-    diverges (``info["physics_diverged"]``). Truncated after ``episode_length_s``
+    estimator fails for longer than ``estimator_timeout_s``, a leg's end leaves
+    its platform vertex by more than 1 mm (``"loop_opened"``: the constraint solver
+    no longer holds the mechanism, e.g. under a push of 1 kN or more;
+    ``mepam_env.sim.physics.LOOP_CLOSURE_BOUND_M``), or the physics diverges
+    (``info["physics_diverged"]``); ``info["termination"]`` names the reasons and
+    ``info["termination_code"]`` holds them as bits. Truncated after ``episode_length_s``
     (2 s = 2,000 steps by default). ``gymnasium.make`` adds a ``TimeLimit`` of
     ``max_episode_steps`` (registered: 2,000, the default episode at the default
     rate), so ``env.spec.max_episode_steps`` and ``TimeAwareObservation`` work.
@@ -189,31 +197,9 @@ class MEPaMHapticEnv(gym.Env):
         camera: PinholeCamera | None = None,
         hand: HandParams | None = None,
     ) -> None:
-        if obs_mode not in OBS_MODES:
-            raise ValueError(f"obs_mode must be one of {OBS_MODES}, got {obs_mode!r}")
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
-        if pose_source not in POSE_SOURCES:
-            raise ValueError(f"pose_source must be one of {POSE_SOURCES}, got {pose_source!r}")
-        if residual_gate not in ("none", "contact"):
-            raise ValueError(f"residual_gate must be 'none' or 'contact', got {residual_gate!r}")
-        check_render_args(render_mode, camera_name, render_every, render_size)
-        self.info_mode = check_info_mode(info_mode)
-        for name, v in (("episode_length_s", episode_length_s), ("residual_force_n", residual_force_n),
-                        ("residual_moment_nm", residual_moment_nm), ("max_force_n", max_force_n),
-                        ("max_moment_nm", max_moment_nm), ("workspace_radius_m", workspace_radius_m),
-                        ("max_tilt_rad", max_tilt_rad), ("max_condition", max_condition),
-                        ("estimator_timeout_s", estimator_timeout_s)):
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
-        for name, v in (("reset_noise_m", reset_noise_m), ("reset_noise_rad", reset_noise_rad)):
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-        for name, size in (("image_size", image_size), ("extraction_size", extraction_size),
-                           ("render_size", render_size)):
-            if len(size) != 2 or not all(int(s) == s and 8 <= s <= 2048 for s in size):
-                raise ValueError(f"{name} must be (width, height) with integers in [8, 2048], got {size!r}")
         self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
+        check_arguments(self._kwargs)
+        self.info_mode = info_mode
         self.params = params or DEFAULT_PARAMS
         self.camera = camera or DEFAULT_CAMERA
         self.obs_mode, self.action_mode, self.render_mode = obs_mode, action_mode, render_mode
@@ -223,7 +209,7 @@ class MEPaMHapticEnv(gym.Env):
         self.sim = MEPaMSim(self.params, self.camera, with_user_arm(hand or DEFAULT_HAND))
         dt_phys = self.sim.model.opt.timestep
         n_sub = round(1.0 / (control_hz * dt_phys))
-        if not (math.isfinite(control_hz) and control_hz > 0) or n_sub < 1 or abs(n_sub * dt_phys * control_hz - 1) > 1e-9:
+        if n_sub < 1 or abs(n_sub * dt_phys * control_hz - 1) > 1e-9:
             raise ValueError(f"control_hz must divide the physics rate {1 / dt_phys:g} Hz, got {control_hz!r}")
         self.n_substeps, self.dt = n_sub, n_sub * dt_phys
         self.render_every = int(render_every)
@@ -231,6 +217,9 @@ class MEPaMHapticEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": int(round(fps)) if abs(fps - round(fps)) < 1e-9 else fps}
         self.camera_name = camera_name
         self._renderer = Renderer(self.sim, render_mode, camera_name, self.render_every, self.render_size)
+        if isinstance(reward, dict) and not set(reward) <= {f.name for f in fields(RewardConfig)}:
+            raise ValueError(f"reward has unknown keys {sorted(set(reward) - {f.name for f in fields(RewardConfig)})}: "
+                             f"valid are {[f.name for f in fields(RewardConfig)]}")
         self.reward_config = reward if isinstance(reward, RewardConfig) else RewardConfig(**(reward or {}))
         self.source = make_pose_source(pose_source, self.params, self.camera, camera_hz, camera_latency_s,
                                        noise, extraction_size)
@@ -408,6 +397,8 @@ class MEPaMHapticEnv(gym.Env):
             out.append("workspace")
         if flags & TILT:
             out.append("tilt")
+        if flags & LOOP_OPENED:
+            out.append("loop_opened")
         if self._steps % c["condition_check_steps"] == 0:
             q = self.physics.actuator_state()[0]
             cs, cp = KK.condition_numbers(q, truth.vertices(self.params), self._g)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _validate as _v
+from .. import validation as _v
 from .env_base import IDENTITY_ROTATION, ZERO_WRENCH, HOME_CENTROID_M, VirtualEnv, contact_wrench
 
 _HX, _HY, _HZ = (float(c) for c in HOME_CENTROID_M)

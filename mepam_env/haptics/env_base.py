@@ -46,7 +46,7 @@ import numpy as np
 
 from ..kinematics.home import home_centroid, home_pose
 from ..params import DEFAULT_PARAMS
-from . import _validate as _v
+from .. import validation as _v
 
 DEFAULT_CONTROL_DT_S = 1.0e-3
 """Control period of the haptic loop (1 kHz)."""

@@ -11,7 +11,7 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from . import _validate as _v
+from .. import validation as _v
 
 PAPER_ACTUATOR_GAINS = (0.001, 0.001, 0.001, 0.1, 0.05, 0.01)
 """Paper section IV: ``q_dot = k sin t`` (rad/s) for ``[q1a, q1b, q2a, q2b, q3a, q3b]``."""

@@ -27,7 +27,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from . import _validate as _v
+from .. import validation as _v
 from .profile_base import ZERO3, PAPER_ACTUATOR_GAINS, HandCommand, Profile, ShapedProfile, paper_actuator_trajectory
 from .profiles_ext import BandLimitedRandom, FollowPath, PaperTrajectory
 

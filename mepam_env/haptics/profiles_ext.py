@@ -10,7 +10,7 @@ from dataclasses import InitVar, dataclass
 
 import numpy as np
 
-from . import _validate as _v
+from .. import validation as _v
 from .env_base import HOME_CENTROID_M
 from .profile_base import PAPER_ACTUATOR_GAINS, HandCommand, Profile, paper_actuator_trajectory
 

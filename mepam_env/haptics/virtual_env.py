@@ -24,7 +24,7 @@ from __future__ import annotations
 from dataclasses import fields
 from types import MappingProxyType
 
-from . import _validate as _v
+from .. import validation as _v
 from .contacts import Box, PlaneWall, Sphere
 from .env_base import (DEFAULT_CONTROL_DT_S, HOME_CENTROID_M, HOME_ROTATION, PASSIVITY_MARGIN, Composite,
                        FreeSpace, Spring, ViscousField, VirtualEnv, passivity_min_damping)

@@ -13,6 +13,8 @@ WORKSPACE = 1
 """``step_state`` flag: the centroid is outside the workspace sphere."""
 TILT = 2
 """``step_state`` flag: the platform is tilted beyond the limit."""
+LOOP_OPENED = 4
+"""``step_state`` flag: a leg's end B_i is farther from its platform vertex than the loop-closure bound."""
 
 
 @njit(cache=True)
@@ -73,9 +75,12 @@ def felt_wrench(site_mat, f_site, t_site, out):
 
 @njit(cache=True)
 def step_state(xpos, xmat, c_local, vel6, site_mat, f_site, t_site, home_c, radius2, cos_tilt,
-               b_hat, rot_hat, twist_out, felt_out, centroid_out):
+               b_hat, rot_hat, twist_out, felt_out, centroid_out, body_xpos, site_xpos, leg_ends, vertex_sites,
+               loop_bound2):
     """One call per control step: true centroid and twist, felt wrench, termination flags
-    (``WORKSPACE | TILT``) and the estimation errors (m, rad) of ``(b_hat[0], rot_hat)``."""
+    (``WORKSPACE | TILT | LOOP_OPENED``) and the estimation errors (m, rad) of ``(b_hat[0], rot_hat)``.
+
+    ``body_xpos[leg_ends[i]]`` is leg i's own B_i and ``site_xpos[vertex_sites[i]]`` the platform's."""
     centroid_twist(xpos, xmat, c_local, vel6, centroid_out, twist_out)
     felt_wrench(site_mat, f_site, t_site, felt_out)
     flags = 0
@@ -86,5 +91,11 @@ def step_state(xpos, xmat, c_local, vel6, site_mat, f_site, t_site, home_c, radi
         flags |= WORKSPACE
     if xmat[2, 2] < cos_tilt:
         flags |= TILT
+    for i in range(3):
+        e2 = 0.0
+        for k in range(3):
+            e2 += (body_xpos[leg_ends[i], k] - site_xpos[vertex_sites[i], k]) ** 2
+        if not e2 <= loop_bound2:
+            flags |= LOOP_OPENED
     ep = math.sqrt((b_hat[0, 0] - xpos[0]) ** 2 + (b_hat[0, 1] - xpos[1]) ** 2 + (b_hat[0, 2] - xpos[2]) ** 2)
     return flags, ep, rotation_angle(rot_hat, xmat)

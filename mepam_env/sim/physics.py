@@ -24,8 +24,15 @@ from .model import LEGS
 ACTUATOR_NAMES = tuple(f"leg{i}_{k}" for i in LEGS for k in ("lower", "upper"))
 """Motor names in the order of the actuator vectors."""
 
-WORKSPACE, TILT = _k.WORKSPACE, _k.TILT
+WORKSPACE, TILT, LOOP_OPENED = _k.WORKSPACE, _k.TILT, _k.LOOP_OPENED
 """Flags of :meth:`Physics.step_state`."""
+LOOP_CLOSURE_BOUND_M = 1e-3
+"""Loop-closure error (m) beyond which the mechanism counts as opened (``LOOP_OPENED``): the
+equality constraints hold the legs' ends on the platform's vertices to 1e-8 m along normal motions
+(tests/test_sim.py) and to 2.6e-4 m under a 140 N push into the workspace limit, so 1 mm means
+the solver no longer holds the device together (measured: a 1.4 kN push opens it within 16 ms,
+14 kN within 2 ms; or diverging physics); nothing downstream (the felt wrench, the estimators)
+is meaningful then."""
 
 
 class Physics:
@@ -90,11 +97,14 @@ class Physics:
     def step_state(self, b_hat: np.ndarray, rot_hat: np.ndarray, home_centroid: np.ndarray, radius_m: float,
                    cos_tilt: float, twist_out: np.ndarray, felt_out: np.ndarray, centroid_out: np.ndarray):
         """The control step's compiled read: true centroid twist, felt wrench and centroid (into
-        the out arrays), termination flags (``WORKSPACE | TILT``) and the estimation errors
-        (m, rad) of the estimate ``(b_hat[0], rot_hat)``."""
+        the out arrays), termination flags (``WORKSPACE | TILT | LOOP_OPENED``, the last at
+        :data:`LOOP_CLOSURE_BOUND_M`) and the estimation errors (m, rad) of the estimate
+        ``(b_hat[0], rot_hat)``."""
+        d = self.data
         return _k.step_state(self._xpos, self._xmat, self.centroid_local, self._object_velocity(), self._site_mat,
                              self._f, self._t, home_centroid, radius_m * radius_m, cos_tilt, b_hat, rot_hat,
-                             twist_out, felt_out, centroid_out)
+                             twist_out, felt_out, centroid_out, d.xpos, d.site_xpos, self._sleeve,
+                             self._vertex_sites, LOOP_CLOSURE_BOUND_M ** 2)
 
     # ---- actuators -----------------------------------------------------------------
     def actuator_state(self) -> tuple[np.ndarray, np.ndarray]:
