@@ -218,9 +218,12 @@ def test_serial_singularity_is_refused():
     pose = home_pose(P)
     q = inverse_kinematics(pose, P)
     q[1] = q[0] * P.belt_ratio_b / P.belt_ratio_a  # leg 1's arms aligned: fully extended
-    jm = jacobian_matrices(q, pose, P)  # J_S depends on q only; J_P on the pose
+    # J_S depends on q only, J_P on the pose: the pair is not consistent (check_pose=False) on purpose
+    jm = jacobian_matrices(q, pose, P, check_pose=False)
     assert not jm.ok and jm.cond_serial > 1e6 and np.all(jm.J == 0.0)
     with pytest.raises(SingularityError, match="cond"):
+        jacobian(q, pose, P, check_pose=False)
+    with pytest.raises(ValueError, match="not a pose of q"):
         jacobian(q, pose, P)
 
 
@@ -231,7 +234,7 @@ def test_condition_grows_toward_the_vertical_platform_singularity():
     for tilt in (0.0, 0.6, 1.2, 1.45, 1.55):
         rot = base.rotation @ Pose.from_euler([0, 0, 0], 0, 0, tilt).rotation
         pose = Pose(base.centroid(P) - rot @ P.centroid_local(), rot)
-        jm = jacobian_matrices(np.zeros(6), pose, P)  # J_P depends on the pose only
+        jm = jacobian_matrices(np.zeros(6), pose, P, check_pose=False)  # J_P depends on the pose only
         conds.append(jm.cond_parallel)
     assert all(b > a for a, b in zip(conds, conds[1:])), conds
     assert conds[-1] > 0.5 * conds[0] / math.cos(1.55)  # grows like 1 / cos(tilt)

@@ -18,10 +18,19 @@ def inverse_kinematics(pose: Pose, params: MEPaMParams | None = None) -> np.ndar
     ``q_a = k_a theta_A``, ``q_b = k_b theta_B``; theta_A in (-pi, pi].
 
     Raises:
-        UnreachablePoseError (a ValueError): arms cannot reach A_i, or a sliding
-            length leaves ``[0, link_length_m]``.
+        TypeError: ``pose`` is not a Pose.
+        UnreachablePoseError (a ValueError): arms cannot reach A_i, a sliding
+            length leaves ``[0, link_length_m]``, or the platform is upside down
+            (its normal k points down, ``k . z0 <= 0``: the mirror assembly mode, which
+            the device cannot reach through its universal joints and which the
+            forward kinematics never returns).
     """
     p = params or DEFAULT_PARAMS
+    if not isinstance(pose, Pose):
+        raise TypeError(f"pose must be a Pose, got {type(pose).__name__}")
+    if not pose.rotation[2, 2] > 0.0:
+        raise UnreachablePoseError(f"pose {pose!r} is upside down (k . z0 = {pose.rotation[2, 2]:.3g} <= 0): "
+                                   f"not in the device's assembly mode")
     q = np.empty(6)
     lengths = np.empty(3)
     status = K.inverse_kinematics(pose.position, pose.rotation, p.geometry_vector(), q, lengths)

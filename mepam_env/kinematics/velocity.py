@@ -53,11 +53,37 @@ def _q(q) -> np.ndarray:
     return qa
 
 
-def jacobian_matrices(q, pose: Pose | None = None, params: MEPaMParams | None = None) -> JacobianMatrices:
-    """J_S, J_P, J and condition numbers at ``q``; ``pose`` picks the assembly mode."""
+POSE_CONSISTENCY_M = 1e-6
+"""Largest distance (m) of a vertex B_i from its leg's link axis (through A_i(q) along y_i) for which a
+``pose`` given with ``q`` counts as the pose of ``q``: FK is exact to 1e-15 m, so 1 um leaves room for
+poses computed in float32 or read from the simulation (1e-7 m) and none for a wrong pose."""
+
+
+def _check_pose_of_q(qa: np.ndarray, pose: Pose, p: MEPaMParams) -> None:
+    """ValueError unless each vertex B_i of ``pose`` lies on leg i's link axis at ``q``."""
+    a = np.empty((3, 3))
+    K.leg_points(qa, p.geometry_vector(), a)
+    _, x_axes, _, z_axes = p.leg_frames()
+    d = pose.vertices(p) - a
+    off = np.sqrt(np.einsum("ij,ij->i", d, x_axes) ** 2 + np.einsum("ij,ij->i", d, z_axes) ** 2)
+    if not np.all(off <= POSE_CONSISTENCY_M):
+        raise ValueError(f"pose is not a pose of q: vertices are {off.max():.3g} m off their link axes "
+                         f"(limit {POSE_CONSISTENCY_M:g} m); pass the pose that q reaches, or none")
+
+
+def jacobian_matrices(q, pose: Pose | None = None, params: MEPaMParams | None = None,
+                      check_pose: bool = True) -> JacobianMatrices:
+    """J_S, J_P, J and condition numbers at ``q``; ``pose`` picks the assembly mode (and must be a
+    pose that ``q`` reaches: ValueError otherwise, see :data:`POSE_CONSISTENCY_M`; ``check_pose=False``
+    skips that check, for studies of J_P alone, which depends on the pose only)."""
     p = params or DEFAULT_PARAMS
     qa = _q(q)
-    pose = pose or forward_kinematics(qa, p)
+    if pose is None:
+        pose = forward_kinematics(qa, p)
+    elif not isinstance(pose, Pose):
+        raise TypeError(f"pose must be a Pose or None, got {type(pose).__name__}")
+    elif check_pose:
+        _check_pose_of_q(qa, pose, p)
     js = np.empty((6, 6))
     jp = np.empty((6, 6))
     K.jacobians(qa, pose.vertices(p), p.geometry_vector(), js, jp)
@@ -67,13 +93,13 @@ def jacobian_matrices(q, pose: Pose | None = None, params: MEPaMParams | None = 
     return JacobianMatrices(j, js, jp, cs if np.isfinite(cs) else np.inf, cp if np.isfinite(cp) else np.inf, ok)
 
 
-def jacobian(q, pose: Pose | None = None, params: MEPaMParams | None = None) -> np.ndarray:
+def jacobian(q, pose: Pose | None = None, params: MEPaMParams | None = None, check_pose: bool = True) -> np.ndarray:
     """``(v, omega) = J @ q_dot`` (6, 6); see the module docstring for frames and points.
 
     Raises:
         SingularityError (a ValueError) near a serial or parallel singularity.
     """
-    jm = jacobian_matrices(q, pose, params)
+    jm = jacobian_matrices(q, pose, params, check_pose)
     if not jm.ok:
         raise SingularityError(
             f"singular configuration: cond(J_S) = {jm.cond_serial:.3g}, cond(J_P) = {jm.cond_parallel:.3g} "
