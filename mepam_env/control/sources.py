@@ -14,7 +14,7 @@ name                 X_hat
 ``vision``           analytic edge lines + noise model -> closed-form estimator
 ``vision_image``     rendered leg-camera frames -> ``extract_leg_lines`` -> estimator
 ``vision_filtered``  ``vision`` through a constant-velocity Kalman filter
-                     (``vision.PoseFilter``) run at the control rate; each frame
+                     (``control.pose_filter.PoseFilter``) run at the control rate; each frame
                      is advanced by the camera latency with the filter's twist
 ``vision_fused``     ``vision_filtered`` that also fuses the encoders' forward
                      kinematics every control step
@@ -31,10 +31,13 @@ import numpy as np
 from ..kinematics import _kernels as KK
 from ..params import MEPaMParams
 from ..pose import Pose
-from ..vision import _kernels as VK
+from ..vision._cylinder_kernels import axes_plucker
 from ..vision.camera import PinholeCamera
-from ..vision.estimator import estimate_pose_from_lines, leg_edge_lines
-from ..vision.noise import parse_noise
+from ..vision.closed_form import LineEstimator
+from ..vision.extraction import extract_leg_lines
+from ..vision.noise import EdgeLineModel, parse_noise
+from ..vision.so3 import exp_rotation
+from .pose_filter import EncoderMeasurement, PoseFilter
 
 POSE_SOURCES = ("oracle", "encoder", "vision", "vision_image", "vision_filtered", "vision_fused")
 
@@ -69,8 +72,8 @@ class PoseSource:
         self.vertices[:] = vertices
         self.rotation[:] = rotation
         if plucker is None:
-            VK.axes_plucker(self.vertices[0], self.rotation, self._g, self.camera.rotation,
-                            self.camera.position_m, self.plucker)
+            axes_plucker(self.vertices[0], self.rotation, self._g, self.camera.rotation, self.camera.position_m,
+                         self.plucker)
         else:
             self.plucker[:] = plucker
 
@@ -120,7 +123,11 @@ class EncoderPose(PoseSource):
 
 
 class CameraPose(PoseSource):
-    """A camera sensor at ``rate_hz`` with ``latency_s``; subclasses implement :meth:`measure`."""
+    """A camera sensor at ``rate_hz`` with ``latency_s``; subclasses implement :meth:`measure`.
+
+    Attributes: ``frame_time_s``, the capture time of the held estimate's frame (s);
+    ``estimator``, the :class:`~mepam_env.vision.LineEstimator` of its frames.
+    """
 
     def __init__(self, params, camera, rate_hz: float = 250.0, latency_s: float = 0.004) -> None:
         super().__init__(params, camera)
@@ -131,13 +138,20 @@ class CameraPose(PoseSource):
         self.rate_hz = float(rate_hz)
         self.latency_s = float(latency_s)
         self._pending: deque = deque()
+        self.estimator = LineEstimator(camera, params)
+        self.frame_time_s = 0.0
 
     def reset(self, truth, q, t_s, rng, sim=None):
         super().reset(truth, q, t_s, rng, sim)
         self._pending.clear()
         self._next_frame = 1  # frame 0 is the calibration at reset (X_hat = truth)
         self._t0 = t_s
-        self._frame_t = t_s
+        self.frame_time_s = t_s
+
+    @property
+    def _frame_t(self) -> float:
+        """Old name of :attr:`frame_time_s` (read-only; kept for existing callers)."""
+        return self.frame_time_s
 
     def measure(self, truth: Pose, sim):
         """One frame -> (ok, vertices, rotation, plucker, lines)."""
@@ -153,50 +167,34 @@ class CameraPose(PoseSource):
             _, captured, (ok, b, rot, pl, lines) = self._pending.popleft()
             if ok:
                 self._hold(b, rot, pl)
-                self._frame_t = captured
+                self.frame_time_s = captured
             self.lines = lines
             self._status(ok, t_s)
-        self.age_s = t_s - self._frame_t
+        self.age_s = t_s - self.frame_time_s
 
-    def _estimate(self, lines, camera):
-        est = estimate_pose_from_lines(lines, camera, self.params, near=self.pose())
+    def _estimate(self, lines):
+        """The closed-form estimate of one frame's lines, mode nearest the held estimate."""
+        est = self.estimator
+        est.estimate(lines, self.vertices)
         if not est.ok:
-            return False, None, None, None, lines
-        return True, est.pose.vertices(self.params), est.pose.rotation, est.plucker, lines
+            return False, None, None, None, lines.copy()
+        return True, est.vertices.copy(), est.rotation.copy(), est.plucker.copy(), lines.copy()
 
 
 class VisionPose(CameraPose):
-    """Analytic edge lines of the true pose through a noise model (``vision.noise``)."""
+    """Analytic edge lines of the true pose through a noise model (``vision.noise.EdgeLineModel``)."""
 
     name = "vision"
 
     def __init__(self, params, camera, rate_hz=250.0, latency_s=0.004, noise="paper") -> None:
         super().__init__(params, camera, rate_hz, latency_s)
-        self._kind = parse_noise(noise)[0]
         self.noise = noise
-        self._buf = (np.empty((3, 2, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 7)))
+        self.line_model = EdgeLineModel(camera, params, noise)
 
     def measure(self, truth, sim):
-        if self._kind == "gaussian":
-            try:
-                lines = leg_edge_lines(truth, self.camera, self.params, self.noise, self.rng)
-            except ValueError:  # camera inside a cylinder: nothing seen
-                return False, None, None, None, np.zeros((3, 2, 3))
-            return self._estimate(lines, self.camera)
-        # "none" / "paper": the same compiled kernels as leg_edge_lines and estimate_pose_from_lines,
-        # called directly (this runs at the camera rate inside the 1 kHz loop)
-        cam, lines, b, rot, a, pl = self.camera, *self._buf
-        if not VK.edge_lines_from_pose(truth.position, truth.rotation, self._g, cam.K, cam.rotation,
-                                       cam.position_m, lines):
+        if not self.line_model.observe(truth, self.rng):  # camera inside a cylinder: nothing seen
             return False, None, None, None, np.zeros((3, 2, 3))
-        if self._kind == "paper":
-            flat = lines.reshape(6, 3)
-            VK.paper_noise(flat.copy(), float(cam.width_px), float(cam.height_px), flat)
-        status, _ = VK.estimate(lines, cam.K, cam.rotation, cam.position_m, self._g, self.vertices, True,
-                                b, rot, a, pl)
-        if status != VK.OK:
-            return False, None, None, None, lines.copy()
-        return True, b.copy(), rot.copy(), pl.copy(), lines.copy()
+        return self._estimate(self.line_model.lines)
 
 
 class VisionImagePose(CameraPose):
@@ -207,19 +205,18 @@ class VisionImagePose(CameraPose):
     def __init__(self, params, camera, rate_hz=250.0, latency_s=0.004, image_size=(640, 480)) -> None:
         super().__init__(params, camera, rate_hz, latency_s)
         self.image_camera = camera.scaled(*image_size)
+        self.estimator = LineEstimator(self.image_camera, params)
         self.image_size = tuple(int(x) for x in image_size)
         self.image: np.ndarray | None = None
 
     def measure(self, truth, sim):
-        from ..vision.extraction import extract_leg_lines
-
         if sim is None:
             raise ValueError("vision_image needs the simulator to render frames")
         self.image = sim.render_camera(*self.image_size)
         ext = extract_leg_lines(self.image, self.image_camera, self.params, prior=self.lines if self.lines.any() else None)
         if not ext.ok:
             return False, None, None, None, np.zeros((3, 2, 3))
-        return self._estimate(ext.lines, self.image_camera)
+        return self._estimate(ext.lines)
 
 
 def measurement_std(noise) -> tuple[float, float]:
@@ -234,16 +231,18 @@ def measurement_std(noise) -> tuple[float, float]:
 
 
 class FilteredPose(PoseSource):
-    """A camera source smoothed (and optionally fused with the encoders) by ``vision.PoseFilter``."""
+    """A camera source smoothed (and optionally fused with the encoders) by
+    :class:`~mepam_env.control.pose_filter.PoseFilter`."""
 
     def __init__(self, camera_source: CameraPose, fuse_encoders: bool = False, encoder_sigma_rad: float = 1e-4,
                  measurement_std_m_rad: tuple[float, float] = (4e-4, 8e-3)) -> None:
-        from ..vision.filtering import PoseFilter
-
         super().__init__(camera_source.params, camera_source.camera)
         self.inner = camera_source
         self.fuse = fuse_encoders
         self.encoder_sigma_rad = encoder_sigma_rad
+        self.encoder = EncoderMeasurement(self.params, encoder_sigma_rad) if fuse_encoders else None
+        self._local = self.params.platform_vertices_local()
+        self._encoder_reg = 1e-18 * np.eye(6)
         std_p, std_r = measurement_std_m_rad
         self.filter = PoseFilter(accel_psd=1e-2, angular_accel_psd=1.0, measurement_std=(std_p, std_r))
         self.name = "vision_fused" if fuse_encoders else "vision_filtered"
@@ -253,32 +252,30 @@ class FilteredPose(PoseSource):
         self.inner.reset(truth, q, t_s, rng, sim)
         self.filter.reset(truth)
         self._t = t_s
-        self._last_frame = self.inner._frame_t
+        self._last_frame = self.inner.frame_time_s
 
     def update(self, t_s, truth, q, sim=None):
-        from ..vision.filtering import encoder_measurement, exp_rotation
-
         f = self.filter
         f.predict(t_s - self._t)
         self._t = t_s
         inner = self.inner
         inner.update(t_s, truth, q, sim)
-        if inner._frame_t != self._last_frame:  # a new frame arrived: advance it by its age
-            self._last_frame = inner._frame_t
+        if inner.frame_time_s != self._last_frame:  # a new frame arrived: advance it by its age
+            self._last_frame = inner.frame_time_s
             age = inner.age_s
             tw = f.twist
-            meas = Pose._trusted(inner.vertices[0] + tw[:3] * age, exp_rotation(tw[3:] * age) @ inner.rotation)
-            f.update(meas)
+            f.update_arrays(inner.vertices[0] + tw[:3] * age, exp_rotation(tw[3:] * age) @ inner.rotation)
         ok = inner.ok
-        if self.fuse:
+        if self.encoder is not None:
+            enc = self.encoder
             try:
-                enc, cov = encoder_measurement(q, self.params, self.encoder_sigma_rad, near=f.pose)
-                f.update(enc, cov + 1e-18 * np.eye(6))
-                ok = True
+                if enc.measure(q, f.position + self._local @ f.rotation.T) == KK.OK:
+                    f.update_arrays(enc.position, enc.rotation, enc.covariance + self._encoder_reg)
+                    ok = True
             except ValueError:
                 pass
-        pose = f.pose
-        self._hold(pose.vertices(self.params), pose.rotation)
+        rot = f.rotation
+        self._hold(f.position + self._local @ rot.T, rot)  # = Pose.vertices of the filtered pose
         self.lines = inner.lines
         self.age_s = inner.age_s
         self._status(ok, t_s)

@@ -12,7 +12,7 @@ import numpy as np
 from ..kinematics.inverse import sliding_lengths
 from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose
-from . import _kernels as VK
+from . import _cylinder_kernels as CYK
 from .camera import DEFAULT_CAMERA, PinholeCamera
 
 
@@ -54,7 +54,7 @@ def edge_normals(pose: Pose, camera: PinholeCamera | None = None, params: MEPaMP
     out = np.empty((3, 2, 3))
     for i in range(3):
         u, hh, h = axis_plucker(a[i], y[i], cam)
-        if not VK.axis_to_edge_normals(u, h * hh, p.leg_radius_m, out[i]):
+        if not CYK.axis_to_edge_normals(u, h * hh, p.leg_radius_m, out[i]):
             raise ValueError(f"camera centre inside leg {i + 1}'s cylinder: no silhouette edges")
     return out
 
@@ -64,7 +64,7 @@ def exact_edge_lines(pose: Pose, camera: PinholeCamera | None = None, params: ME
     cam = camera or DEFAULT_CAMERA
     p = params or DEFAULT_PARAMS
     out = np.empty((3, 2, 3))
-    if not VK.edge_lines_from_pose(pose.position, pose.rotation, p.geometry_vector(), cam.K, cam.rotation,
+    if not CYK.edge_lines_from_pose(pose.position, pose.rotation, p.geometry_vector(), cam.K, cam.rotation,
                                    cam.position_m, out):
         raise ValueError("camera centre inside a leg's cylinder: no silhouette edges")
     return out

@@ -1,14 +1,7 @@
-"""Measurement-noise models of the edge lines (DESIGN.md section 5).
-
-* ``"none"``: exact lines.
-* ``"paper"``: the paper's 1-pixel model. Each edge line is clipped to the image
-  rectangle ``[0, W] x [0, H]``, its two border points are rounded to whole
-  pixels and the line is rebuilt through them. A line that misses the image is
-  returned as zeros ("not found"; the estimator flags it).
-* ``("gaussian", sigma_px)``: edge points sampled one per pixel of length along
-  the visible part of each edge's generator segment, i.i.d. N(0, sigma^2) added
-  to u and v, then a total-least-squares line fit.
-"""
+"""The gaussian noise model: edge points sampled one per pixel of length along the visible
+part of each edge's generator segment (clipped to the image, ``vision._clip_kernels``), i.i.d.
+N(0, sigma^2) added to u and v, then a total-least-squares line fit (zeros when not seen:
+fewer than 2 points)."""
 
 from __future__ import annotations
 
@@ -16,19 +9,7 @@ import math
 
 import numpy as np
 
-
-def parse_noise(noise) -> tuple[str, float]:
-    """Validate a noise spec; returns ``(kind, sigma_px)``."""
-    if noise is None or (isinstance(noise, str) and noise == "none"):
-        return "none", 0.0
-    if isinstance(noise, str) and noise == "paper":
-        return "paper", 0.0
-    if isinstance(noise, (tuple, list)) and len(noise) == 2 and noise[0] == "gaussian":
-        sigma = float(noise[1])
-        if not (math.isfinite(sigma) and sigma >= 0.0):
-            raise ValueError(f"noise sigma_px must be a finite number >= 0, got {noise[1]!r}")
-        return "gaussian", sigma
-    raise ValueError(f'noise must be "none", "paper" or ("gaussian", sigma_px), got {noise!r}')
+from .._clip_kernels import clip_to_image
 
 
 def fit_line_tls(points) -> np.ndarray:
@@ -44,33 +25,14 @@ def fit_line_tls(points) -> np.ndarray:
 
 
 def clip_segment_to_image(p0, p1, width: float, height: float) -> tuple[np.ndarray, np.ndarray] | None:
-    """Liang-Barsky clip of a pixel segment to ``[0, W] x [0, H]``; None when outside."""
+    """The part of a pixel segment inside ``[0, W] x [0, H]``; None when not seen (the rule of
+    ``vision._clip_kernels``: no piece of positive parameter length inside the image)."""
     p0 = np.asarray(p0, float)
     d = np.asarray(p1, float) - p0
-    t0, t1 = 0.0, 1.0
-    for pk, qk in ((-d[0], p0[0]), (d[0], width - p0[0]), (-d[1], p0[1]), (d[1], height - p0[1])):
-        if pk == 0.0:
-            if qk < 0.0:
-                return None
-            continue
-        t = qk / pk
-        if pk < 0.0:
-            t0 = max(t0, t)
-        else:
-            t1 = min(t1, t)
-        if t0 > t1:
-            return None
+    t0, t1, _, _ = clip_to_image(p0[0], p0[1], d[0], d[1], 0.0, 1.0, float(width), float(height))
+    if not t1 > t0:
+        return None
     return p0 + t0 * d, p0 + t1 * d
-
-
-def apply_paper_noise(lines, width: int, height: int) -> np.ndarray:
-    """The paper's model on lines (..., 3): border points rounded to whole pixels (compiled)."""
-    from ._kernels import paper_noise
-
-    flat = np.ascontiguousarray(lines, dtype=np.float64).reshape(-1, 3)
-    out = np.empty_like(flat)
-    paper_noise(flat, float(width), float(height), out)
-    return out.reshape(np.shape(lines))
 
 
 def visible_sample_segments(segments_px, width: int, height: int) -> list[tuple[np.ndarray, np.ndarray, int] | None]:

@@ -31,8 +31,11 @@ import math
 
 import numpy as np
 
-from ..params import MEPaMParams
-from .camera import PinholeCamera
+from ...kinematics import sample_workspace_poses
+from ...params import MEPaMParams
+from ..camera import PinholeCamera
+from ..cylinder import exact_edge_lines
+from ._edge_kernels import gray_strided
 
 SOBEL_STEP = 4.0 * 255.0
 """Peak 3x3 Sobel response to a sharp 0 -> 255 step; a vote of 1 ~ one pixel of edge length."""
@@ -96,9 +99,6 @@ def edge_pair_lines(s_lo: float, s_hi: float, v: np.ndarray, camera: PinholeCame
 @functools.lru_cache(maxsize=16)
 def band_width_bounds_px(camera: PinholeCamera, params: MEPaMParams, n_poses: int = 256) -> np.ndarray:
     """Per leg ``(min, max)`` band width ``s_hi - s_lo`` (px) over random workspace poses, (3, 2)."""
-    from ..kinematics import sample_workspace_poses
-    from .cylinder import exact_edge_lines
-
     vps = vanishing_points(camera, params)
     widths = []
     for pose in sample_workspace_poses(np.random.default_rng(20240601), n_poses, params):
@@ -117,8 +117,6 @@ class GradientVotes:
 
     def __init__(self, image3: np.ndarray, threshold: float, stride: int) -> None:
         import cv2  # imported here: ``mepam_env.vision`` stays importable without OpenCV
-
-        from ._edge_kernels import gray_strided
 
         h, w = image3.shape[0] // stride, image3.shape[1] // stride
         offset = stride // 2

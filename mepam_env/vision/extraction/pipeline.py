@@ -30,13 +30,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..params import DEFAULT_PARAMS, MEPaMParams
-from ..pose import Pose
+from ...params import DEFAULT_PARAMS, MEPaMParams
+from ...pose import Pose
 from . import cap_fit as CF
 from . import edge_fit as EF
 from . import leg_detection as LD
-from .camera import DEFAULT_CAMERA, PinholeCamera
-from .estimator import leg_edge_lines
+from ..camera import DEFAULT_CAMERA, PinholeCamera
+from ..cylinder import exact_edge_lines
 
 
 @dataclass(frozen=True)
@@ -144,7 +144,7 @@ def _prior_lines(prior, camera: PinholeCamera, params: MEPaMParams) -> np.ndarra
     if prior is None:
         return None
     if isinstance(prior, Pose):
-        return leg_edge_lines(prior, camera, params)
+        return exact_edge_lines(prior, camera, params)  # = leg_edge_lines(prior, camera, params)
     if isinstance(prior, LineExtraction):
         return np.where(prior.found[..., None], prior.lines, 0.0)
     arr = np.asarray(prior, dtype=float)

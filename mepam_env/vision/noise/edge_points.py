@@ -14,17 +14,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..params import MEPaMParams
-from ..pose import Pose
-from .camera import DEFAULT_CAMERA, PinholeCamera
-from .cylinder import edge_segments_px
-from .noise import fit_line_tls, sample_edge_points, visible_sample_segments
+from ...params import MEPaMParams
+from ...pose import Pose
+from ..camera import DEFAULT_CAMERA, PinholeCamera
+from ..cylinder import edge_segments_px
+from .gaussian import fit_line_tls, sample_edge_points, visible_sample_segments
 
 
 def visible_segments(pose: Pose, camera: PinholeCamera | None = None, params: MEPaMParams | None = None):
     """Per edge ``[leg][edge]``: ``(q0, q1, n)``, the generator segment clipped to the image
     and its number of sample points (one per whole pixel of length), or None when fewer
-    than 2 (the sampling of ``vision.noise.apply_gaussian_noise``)."""
+    than 2 (the sampling of ``vision.noise.gaussian``)."""
     cam = camera or DEFAULT_CAMERA
     vis = visible_sample_segments(edge_segments_px(pose, cam, params), cam.width_px, cam.height_px)
     return tuple(tuple(vis[2 * i:2 * i + 2]) for i in range(3))

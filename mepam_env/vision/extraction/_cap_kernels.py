@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._kernels import axis_to_edge_normals
+from .._cylinder_kernels import axis_to_edge_normals
 
 
 @njit(cache=True)

@@ -1,4 +1,4 @@
-"""Compiled (numba) kernels that turn observations into the refinement's weights (``refine.py``).
+"""Compiled (numba) kernels that turn observations into the refinement's weights (``refine.observations``).
 
 Weights W (3, 3) of one edge: the residuals of a predicted line l (a^2 + b^2 = 1) are
 ``W @ l`` (px), so ``|W l|^2`` is the edge's cost.
@@ -11,8 +11,9 @@ import math
 import numpy as np
 from numba import njit
 
-from ..kinematics import _kernels as KK
-from ._kernels import axes_plucker
+from ...kinematics import _kernels as KK
+from .._clip_kernels import line_in_image
+from .._cylinder_kernels import axes_plucker
 
 
 @njit(cache=True)
@@ -60,38 +61,18 @@ def compress_points(pts, w_out):
 @njit(cache=True)
 def lines_to_weights(lines, width, height, w_out, counts_out):
     """Weights of observed lines (3, 2, 3), any sign and scale: the two points where each
-    line crosses the image border (or, for a line missing the image, the points half a
-    diagonal either side of its foot from the image centre). Unusable lines get zeros."""
-    cu, cv = 0.5 * width, 0.5 * height
-    half_diag = 0.5 * math.hypot(width, height)
+    line crosses the image border (``vision._clip_kernels.line_in_image``). Lines not seen
+    (unusable, or missing the image: the clipping rule) get zero weights and count 0."""
+    ends = np.empty((2, 2))
     for i in range(3):
         for e in range(2):
             w_out[i, e, :, :] = 0.0
             counts_out[i, e] = 0
-            a, b, c = lines[i, e, 0], lines[i, e, 1], lines[i, e, 2]
-            nab = math.hypot(a, b)
-            if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)) or not nab > 1e-12 * (
-                    nab + abs(c) / half_diag):
+            seen, _, _ = line_in_image(lines[i, e, 0], lines[i, e, 1], lines[i, e, 2], width, height, ends)
+            if not seen:
                 continue
-            a, b, c = a / nab, b / nab, c / nab
-            d = a * cu + b * cv + c
-            x0, y0 = cu - d * a, cv - d * b  # foot of the image centre
-            du, dv = -b, a
-            t0, t1 = -4.0 * half_diag, 4.0 * half_diag  # Liang-Barsky on x0 + t (du, dv)
-            for pk, qk in ((-du, x0), (du, width - x0), (-dv, y0), (dv, height - y0)):
-                if pk == 0.0:
-                    if qk < 0.0:
-                        t0, t1 = 1.0, -1.0
-                    continue
-                t = qk / pk
-                if pk < 0.0:
-                    t0 = max(t0, t)
-                else:
-                    t1 = min(t1, t)
-            if not t1 > t0:
-                t0, t1 = -half_diag, half_diag
-            w_out[i, e, 0, 0], w_out[i, e, 0, 1], w_out[i, e, 0, 2] = x0 + t0 * du, y0 + t0 * dv, 1.0
-            w_out[i, e, 1, 0], w_out[i, e, 1, 1], w_out[i, e, 1, 2] = x0 + t1 * du, y0 + t1 * dv, 1.0
+            w_out[i, e, 0, 0], w_out[i, e, 0, 1], w_out[i, e, 0, 2] = ends[0, 0], ends[0, 1], 1.0
+            w_out[i, e, 1, 0], w_out[i, e, 1, 1], w_out[i, e, 1, 2] = ends[1, 0], ends[1, 1], 1.0
             counts_out[i, e] = 2
 
 

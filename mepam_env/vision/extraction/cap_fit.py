@@ -30,12 +30,13 @@ import math
 
 import numpy as np
 
-from ..params import MEPaMParams
+from ...params import MEPaMParams
 from . import _cap_kernels as CK
 from . import _edge_kernels as EK
-from . import _kernels as VK
-from .camera import PinholeCamera
-from .cylinder import normal_to_pixel_line, pixel_line_to_normal
+from .. import _cylinder_kernels as CYK
+from ..closed_form import _kernels as CFK
+from ..camera import PinholeCamera
+from ..cylinder import normal_to_pixel_line, pixel_line_to_normal
 
 QUANTUM_SIGMA_PX = 0.25 / math.sqrt(12.0)
 """Std of a quantised axis-parallel edge (4-sample MSAA: uniform over 1/4 px)."""
@@ -50,7 +51,7 @@ def is_axis_parallel(segment, max_span_px: float = 2.0) -> bool:
 def _model_lines(a_cam, y_cam, radius, camera) -> np.ndarray | None:
     m = np.cross(a_cam, y_cam)
     out = np.empty((2, 3))
-    if not VK.axis_to_edge_normals(y_cam, m, radius, out):
+    if not CYK.axis_to_edge_normals(y_cam, m, radius, out):
         return None
     return normal_to_pixel_line(out, camera)
 
@@ -163,7 +164,7 @@ def refine_leg_with_caps(image3, camera: PinholeCamera, params: MEPaMParams, leg
     y_cam = y_axes[leg] @ camera.rotation
     c = [pixel_line_to_normal(ln, camera) for ln in lines]
     u, d = np.empty(3), np.empty(3)
-    if VK.edge_normals_to_axis(c[0], c[1], y_cam, params.leg_radius_m, u, d) != VK.OK:
+    if CFK.edge_normals_to_axis(c[0], c[1], y_cam, params.leg_radius_m, u, d) != CFK.OK:
         return None, "no axis from the edges"
     ts = [_closest_t(p, d, y_cam, np.linalg.inv(camera.K)) for p in segments.reshape(-1, 2)]
     leg_fit = _Leg(image3, camera, params, y_cam, lines, segments, settings)

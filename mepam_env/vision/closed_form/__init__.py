@@ -1,0 +1,24 @@
+"""The paper's closed-form pose estimator from the legs' silhouette edges.
+
+lines (3 legs x 2 edges, pixels) -> interpretation-plane normals (eq. 6) ->
+axis Plücker coordinates (eqs 9, 13, corrected 14) -> points A_i where the axes
+cross their driving planes (eq. 20) -> forward kinematics from A_i (section III-C).
+The camera's extrinsics are honoured (axes are moved to F0 before eq. 20).
+
+* :mod:`._kernels`: the compiled estimator and its status codes;
+* :mod:`.line_estimator`: :class:`LineEstimator` (own buffers; used by the public API and
+  by ``control.sources``) and :func:`closed_form_estimate`;
+* :mod:`.batch`: :func:`estimate_poses_from_lines` (N samples, one compiled loop);
+* :mod:`.results`: :class:`PoseEstimate`, :class:`BatchPoseEstimate`.
+
+The refined estimate (``method="refined"``) is in ``vision.refine``; the public
+``estimate_pose_from_lines`` (both methods) is ``vision.pose_from_lines``.
+"""
+
+from ._kernels import STATUS_TEXT
+from .batch import estimate_poses_from_lines
+from .line_estimator import LineEstimator, as_lines, closed_form_estimate
+from .results import BatchPoseEstimate, PoseEstimate
+
+__all__ = ["STATUS_TEXT", "BatchPoseEstimate", "LineEstimator", "PoseEstimate", "as_lines", "closed_form_estimate",
+           "estimate_poses_from_lines"]
