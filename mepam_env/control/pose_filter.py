@@ -268,18 +268,91 @@ class PoseFilter:
 
 
 @njit(cache=True)
+def _serial_condition(js):
+    """cond(J_S) in the 2-norm: J_S is block diagonal (one 2x2 block per leg), so its singular
+    values are those of the blocks, in closed form."""
+    s_max = 0.0
+    s_min = math.inf
+    for i in range(3):
+        a, b = js[2 * i, 2 * i], js[2 * i, 2 * i + 1]
+        c, d = js[2 * i + 1, 2 * i], js[2 * i + 1, 2 * i + 1]
+        f2 = a * a + b * b + c * c + d * d
+        det = abs(a * d - b * c)
+        hi = math.sqrt(0.5 * (f2 + math.sqrt(max(f2 * f2 - 4.0 * det * det, 0.0))))
+        lo = det / hi if hi > 0.0 else 0.0
+        s_max = max(s_max, hi)
+        s_min = min(s_min, lo)
+    return s_max / s_min if s_min > 0.0 else math.inf
+
+
+@njit(cache=True)
+def _condition_below(a, limit):
+    """``cond_2(a) < limit`` for a square matrix, decided as an SVD would: with
+    ``F = |a|_F |a^-1|_F``, ``cond_2 <= F <= n cond_2``, so the SVD runs only when
+    ``limit <= F < n limit`` (near the limit)."""
+    n = a.shape[0]
+    m = a.copy()
+    inv = np.eye(n)
+    for col in range(n):  # Gauss-Jordan with partial pivoting
+        piv = col
+        for r in range(col + 1, n):
+            if abs(m[r, col]) > abs(m[piv, col]):
+                piv = r
+        if not abs(m[piv, col]) > 0.0:
+            return False
+        if piv != col:
+            for k in range(n):
+                m[col, k], m[piv, k] = m[piv, k], m[col, k]
+                inv[col, k], inv[piv, k] = inv[piv, k], inv[col, k]
+        dinv = 1.0 / m[col, col]
+        for k in range(n):
+            m[col, k] *= dinv
+            inv[col, k] *= dinv
+        for r in range(n):
+            if r != col:
+                f = m[r, col]
+                if f != 0.0:
+                    for k in range(n):
+                        m[r, k] -= f * m[col, k]
+                        inv[r, k] -= f * inv[col, k]
+    fa = 0.0
+    fi = 0.0
+    for r in range(n):
+        for k in range(n):
+            fa += a[r, k] * a[r, k]
+            fi += inv[r, k] * inv[r, k]
+    bound = math.sqrt(fa) * math.sqrt(fi)
+    if not math.isfinite(bound):
+        return False
+    if bound < limit:
+        return True
+    if bound >= n * limit:
+        return False
+    sv = np.linalg.svd(a)[1]
+    return sv[-1] > 0.0 and sv[0] / sv[-1] < limit
+
+
+@njit(cache=True)
 def _twist_covariance(q, b, g, var_q, cov_out):
     """``var_q J J^T`` (J = J_P^{-1} J_S at q with vertices b) into cov_out; False (cov_out
     untouched) when cond(J_S) or cond(J_P) is not below ``MAX_CONDITION`` (as ``kinematics.jacobian``)."""
-    cs, cp = KK.condition_numbers(q, b, g)
-    if not (cs < MAX_CONDITION and cp < MAX_CONDITION):
-        return False
     js = np.empty((6, 6))
     jp = np.empty((6, 6))
     KK.jacobians(q, b, g, js, jp)
+    if not (_serial_condition(js) < MAX_CONDITION and _condition_below(jp, MAX_CONDITION)):
+        return False
     j = np.linalg.solve(jp, js)
     cov_out[:, :] = var_q * (j @ j.T)
     return True
+
+
+@njit(cache=True)
+def _encoder_pose(q, g, near_b, b_out, rot_out):
+    """Forward kinematics of q, the mode nearest near_b; False for non-finite q or no mode."""
+    for k in range(6):
+        if not math.isfinite(q[k]):
+            return False
+    return KK.forward_near(q, g, near_b, True, b_out, rot_out) > 0
 
 
 class EncoderMeasurement:
@@ -294,6 +367,7 @@ class EncoderMeasurement:
     def __init__(self, params: MEPaMParams | None = None, sigma_q_rad: float = 1e-4) -> None:
         self.params = params or DEFAULT_PARAMS
         self.sigma_q_rad = _positive("sigma_q_rad", sigma_q_rad)
+        self._var_q = self.sigma_q_rad * self.sigma_q_rad
         self._g = self.params.geometry_vector()
         self._local = self.params.platform_vertices_local()
         self._b = np.empty((3, 3))
@@ -307,14 +381,15 @@ class EncoderMeasurement:
 
     def measure(self, q, near_vertices) -> int:
         """Measure at actuator angles ``q`` (6,) choosing the mode nearest ``near_vertices`` (3, 3).
-        Returns ``kinematics._kernels`` OK, NO_SOLUTION (no assembly mode) or SINGULAR."""
-        qa = np.asarray(q, dtype=np.float64)
-        if qa.shape != (6,) or not np.all(np.isfinite(qa)):
+        Returns ``kinematics._kernels`` OK, NO_SOLUTION (non-finite q, or no assembly mode) or SINGULAR."""
+        qa = q if isinstance(q, np.ndarray) and q.dtype == np.float64 else np.asarray(q, dtype=np.float64)
+        if qa.shape != (6,):
             raise ValueError(f"q must be 6 finite actuator angles in rad, got {q!r}")
-        if KK.forward_near(qa, self._g, near_vertices, True, self._b, self.rotation) == 0:
+        if not _encoder_pose(qa, self._g, near_vertices, self._b, self.rotation):
             return KK.NO_SOLUTION
-        self.vertices[:] = self._b[0] + self._local @ self.rotation.T  # = Pose.vertices
-        if not _twist_covariance(qa, self.vertices, self._g, self.sigma_q_rad * self.sigma_q_rad, self.covariance):
+        # the vertices exactly as Pose.vertices computes them (numpy), then J at them
+        self.vertices[:] = self._b[0] + self._local @ self.rotation.T
+        if not _twist_covariance(qa, self.vertices, self._g, self._var_q, self.covariance):
             return KK.SINGULAR
         return KK.OK
 
@@ -328,13 +403,16 @@ def encoder_measurement(q, params: MEPaMParams | None = None, sigma_q_rad: float
         ValueError: bad ``q`` or ``sigma_q_rad``; no assembly mode; singular Jacobian.
     """
     p = params or DEFAULT_PARAMS
+    qa = np.asarray(q, dtype=np.float64).reshape(-1)
+    if qa.shape != (6,) or not np.all(np.isfinite(qa)):
+        raise ValueError(f"q must be 6 finite actuator angles in rad, got {q!r}")
     if near is None:
-        pose = forward_kinematics(q, p)  # the working mode (k up), as the kinematics defines it
+        pose = forward_kinematics(qa, p)  # the working mode (k up), as the kinematics defines it
         near_b = pose.vertices(p)
     else:
         near_b = near.vertices(p)
     em = EncoderMeasurement(p, sigma_q_rad)
-    status = em.measure(q, near_b)
+    status = em.measure(qa, near_b)
     if status == KK.NO_SOLUTION:
         raise NoAssemblyModeError(f"no valid assembly mode for q = {np.asarray(q)!r}")
     if status != KK.OK:

@@ -38,6 +38,7 @@ class EdgeLineModel:
         self.lines = np.zeros((3, 2, 3))
         self._g = self.params.geometry_vector()
         self._exact = np.empty((3, 2, 3))
+        self._size = (float(self.camera.width_px), float(self.camera.height_px))
 
     def observe(self, pose: Pose, rng: np.random.Generator | None = None) -> bool:
         """Observe ``pose`` into :attr:`lines`; ``rng`` (all randomness) is required by the gaussian
@@ -59,7 +60,8 @@ class EdgeLineModel:
             self.lines[:] = 0.0
             return False
         if self.kind == "paper":
-            paper_noise(self._exact.reshape(6, 3), float(cam.width_px), float(cam.height_px), self.lines.reshape(6, 3))
+            # reshape per call: stored views would stop aliasing the buffers after a pickle round trip
+            paper_noise(self._exact.reshape(6, 3), self._size[0], self._size[1], self.lines.reshape(6, 3))
         return True
 
 
