@@ -7,7 +7,8 @@ import pytest
 
 from mepam_env import MEPaMParams, Pose
 from mepam_env.kinematics import forward_kinematics, home_pose, inverse_kinematics
-from mepam_env.vision.filtering import PoseFilter, encoder_measurement, exp_rotation, log_rotation
+from mepam_env.control.pose_filter import PoseFilter, encoder_measurement
+from mepam_env.vision.so3 import exp_rotation, log_rotation
 
 P = MEPaMParams()
 HOME = home_pose(P)

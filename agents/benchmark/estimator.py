@@ -31,7 +31,8 @@ import numpy as np
 
 from mepam_env.kinematics import sample_workspace_poses
 from mepam_env.vision import PinholeCamera, estimate_pose_from_lines
-from mepam_env.vision.filtering import PoseFilter, exp_rotation, log_rotation
+from mepam_env.control.pose_filter import PoseFilter
+from mepam_env.vision.so3 import exp_rotation, log_rotation
 from mepam_env.vision.refine import EdgeObservations, gaussian_edge_points, refine_pose
 from mepam_env.vision.uncertainty import crlb, observability_map
 

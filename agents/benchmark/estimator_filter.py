@@ -9,7 +9,8 @@ import numpy as np
 
 from mepam_env.haptics import DEFAULT_CONTROL_DT_S
 from mepam_env.vision import estimate_pose_from_lines
-from mepam_env.vision.filtering import PoseFilter, encoder_measurement, log_rotation
+from mepam_env.control.pose_filter import PoseFilter, encoder_measurement
+from mepam_env.vision.so3 import log_rotation
 from mepam_env.vision.refine import gaussian_edge_points, refine_pose
 
 from . import report as R

@@ -181,7 +181,7 @@ class PoseFilter:
     @property
     def pose(self) -> Pose:
         self._require()
-        return Pose._trusted(self._x.copy(), self._r.copy())
+        return Pose.unchecked(self._x.copy(), self._r.copy())
 
     @property
     def position(self) -> np.ndarray:
@@ -264,7 +264,7 @@ class PoseFilter:
         dt = float(dt_s)
         if not math.isfinite(dt):
             raise ValueError(f"dt_s must be finite, got {dt_s!r}")
-        return Pose._trusted(self._x + self._v * dt, exp_rotation(self._w * dt) @ self._r)
+        return Pose.unchecked(self._x + self._v * dt, exp_rotation(self._w * dt) @ self._r)
 
 
 @njit(cache=True)
@@ -417,4 +417,4 @@ def encoder_measurement(q, params: MEPaMParams | None = None, sigma_q_rad: float
         raise NoAssemblyModeError(f"no valid assembly mode for q = {np.asarray(q)!r}")
     if status != KK.OK:
         raise SingularityError(f"singular configuration at q = {np.asarray(q)!r} (cond limit {MAX_CONDITION:g})")
-    return Pose._trusted(em.vertices[0].copy(), em.rotation.copy()), em.covariance.copy()
+    return Pose.unchecked(em.vertices[0].copy(), em.rotation.copy()), em.covariance.copy()

@@ -89,7 +89,7 @@ class PoseSource:
 
     def pose(self) -> Pose:
         """The held estimate as a Pose (a copy)."""
-        return Pose._trusted(self.vertices[0].copy(), self.rotation.copy())
+        return Pose.unchecked(self.vertices[0].copy(), self.rotation.copy())
 
     # -- interface ---------------------------------------------------------------
     def reset(self, truth: Pose, q: np.ndarray, t_s: float, rng: np.random.Generator, sim=None) -> None:

@@ -30,8 +30,8 @@ STATUS_TEXT = {
 
 _SQRT3_2 = 0.5 * math.sqrt(3.0)
 # leg directions: n_i = (cos a_i, sin a_i, 0), a_i = 0, 2pi/3, 4pi/3
-_COS_A = np.array([1.0, -0.5, -0.5])
-_SIN_A = np.array([0.0, _SQRT3_2, -_SQRT3_2])
+LEG_COS = np.array([1.0, -0.5, -0.5])
+LEG_SIN = np.array([0.0, _SQRT3_2, -_SQRT3_2])
 SLIDE_TOL_M = 1e-9
 
 
@@ -53,7 +53,7 @@ def inverse_kinematics(p, rot, g, q_out, l_out):
     platform_vertices(p, rot, g, b)
     status = OK
     for i in range(3):
-        ca, sa = _COS_A[i], _SIN_A[i]
+        ca, sa = LEG_COS[i], LEG_SIN[i]
         li = r - (ca * b[i, 0] + sa * b[i, 1])
         l_out[i] = li
         if li < -SLIDE_TOL_M or li > length + SLIDE_TOL_M:
@@ -82,7 +82,7 @@ def leg_points(q, g, a_out):
         th_b = q[2 * i + 1] / kb
         x = wx + d1 * math.cos(th_a) + d2 * math.cos(th_b)
         z = wz + d1 * math.sin(th_a) + d2 * math.sin(th_b)
-        ca, sa = _COS_A[i], _SIN_A[i]
+        ca, sa = LEG_COS[i], LEG_SIN[i]
         a_out[i, 0] = r * ca - sa * x
         a_out[i, 1] = r * sa + ca * x
         a_out[i, 2] = z
@@ -119,9 +119,9 @@ def _factor(a, g, sigma):
         return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     sb = sigma * math.sqrt(1.0 - cb * cb)
     # e_i = y_i (horizontal) = -(cos a_i, sin a_i); perp(e) = (-e_y, e_x)
-    e1x, e1y = -_COS_A[0], -_SIN_A[0]
-    e2px, e2py = _SIN_A[1], -_COS_A[1]
-    e3px, e3py = _SIN_A[2], -_COS_A[2]
+    e1x, e1y = -LEG_COS[0], -LEG_SIN[0]
+    e2px, e2py = LEG_SIN[1], -LEG_COS[1]
+    e3px, e3py = LEG_SIN[2], -LEG_COS[2]
     al1 = e2px * e1x + e2py * e1y
     ga1 = e2px * (a[0, 0] - a[1, 0]) + e2py * (a[0, 1] - a[1, 1])
     al2 = e3px * e1x + e3py * e1y
@@ -179,13 +179,13 @@ def forward_from_points(a, g, b_out, l_out, kz_out):
             continue
         for lk1 in (t / qa, qc / t):
             ux, uy = vc * lk1 + wc, vs * lk1 + ws
-            b1x = a[0, 0] - _COS_A[0] * lk1
-            b1y = a[0, 1] - _SIN_A[0] * lk1
+            b1x = a[0, 0] - LEG_COS[0] * lk1
+            b1y = a[0, 1] - LEG_SIN[0] * lk1
             b2x, b2y = b1x + h12 * ux, b1y + h12 * uy
             b3x = b1x + h13 * (cb * ux - sb * uy)
             b3y = b1y + h13 * (sb * ux + cb * uy)
-            lk2 = -_COS_A[1] * (b2x - a[1, 0]) - _SIN_A[1] * (b2y - a[1, 1])
-            lk3 = -_COS_A[2] * (b3x - a[2, 0]) - _SIN_A[2] * (b3y - a[2, 1])
+            lk2 = -LEG_COS[1] * (b2x - a[1, 0]) - LEG_SIN[1] * (b2y - a[1, 1])
+            lk3 = -LEG_COS[2] * (b3x - a[2, 0]) - LEG_SIN[2] * (b3y - a[2, 1])
             ls = (lk1, lk2, lk3)
             valid = True
             for i in range(3):
@@ -195,8 +195,8 @@ def forward_from_points(a, g, b_out, l_out, kz_out):
                 continue
             for i in range(3):
                 l_out[count, i] = ls[i]
-                b_out[count, i, 0] = a[i, 0] - _COS_A[i] * ls[i]
-                b_out[count, i, 1] = a[i, 1] - _SIN_A[i] * ls[i]
+                b_out[count, i, 0] = a[i, 0] - LEG_COS[i] * ls[i]
+                b_out[count, i, 1] = a[i, 1] - LEG_SIN[i] * ls[i]
                 b_out[count, i, 2] = a[i, 2]
             # k_z = signed area of the projected triangle / true area
             e1x = b_out[count, 1, 0] - b_out[count, 0, 0]
@@ -258,7 +258,7 @@ def jacobians(q, b, g, js_out, jp_out):
     d1, d2, ka, kb = g[1], g[2], g[8], g[9]
     js_out[:, :] = 0.0
     for i in range(3):
-        ca, sa = _COS_A[i], _SIN_A[i]
+        ca, sa = LEG_COS[i], LEG_SIN[i]
         xi = (-sa, ca, 0.0)
         rx, ry, rz = b[i, 0] - b[0, 0], b[i, 1] - b[0, 1], b[i, 2] - b[0, 2]
         # row for x_i

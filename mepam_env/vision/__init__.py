@@ -30,25 +30,12 @@ from .refine import (
 )
 from .refine.uncertainty import ObservabilityMap, crlb, fisher_information, observability_map, point_covariance, pose_std
 
-_MOVED_TO_CONTROL = ("PoseFilter", "encoder_measurement")
-
-
-def __getattr__(name: str):
-    """``vision.PoseFilter`` and ``vision.encoder_measurement``, kept for old code: they live in
-    ``control.pose_filter`` now, and vision does not import control at import time."""
-    if name in _MOVED_TO_CONTROL:
-        from . import filtering  # noqa: PLC0415 (deferred: vision must not import control eagerly)
-
-        return getattr(filtering, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 __all__ = [
     "BatchPoseEstimate", "PinholeCamera", "PoseEstimate", "axis_plucker", "edge_normals", "edge_segments_px",
     "estimate_pose_from_lines", "estimate_poses_from_lines", "leg_axes", "leg_edge_lines", "parse_noise",
     "EdgeLineModel", "LineEstimator",
-    "EdgeObservations", "EdgePoints", "ObservabilityMap", "PoseFilter", "RefinedEstimate", "crlb",
-    "encoder_measurement", "fisher_information", "gaussian_edge_points", "observability_map", "point_covariance",
+    "EdgeObservations", "EdgePoints", "ObservabilityMap", "RefinedEstimate", "crlb",
+    "fisher_information", "gaussian_edge_points", "observability_map", "point_covariance",
     "pose_std", "predicted_edge_lines", "refine_pose",
     "ExtractionSettings", "LineExtraction", "extract_leg_lines", "line_distance_px",
 ]

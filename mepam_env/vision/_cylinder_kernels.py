@@ -52,7 +52,7 @@ def axes_plucker(p, rot, g, rot_cw, t_cw, out):
     m = np.empty(3)
     pc = np.empty(3)
     for i in range(3):
-        ni0, ni1 = KK._COS_A[i], KK._SIN_A[i]
+        ni0, ni1 = KK.LEG_COS[i], KK.LEG_SIN[i]
         for k in range(3):
             pc[k] = rot_cw[0, k] * (b[i, 0] - t_cw[0]) + rot_cw[1, k] * (b[i, 1] - t_cw[1]) \
                 + rot_cw[2, k] * (b[i, 2] - t_cw[2])

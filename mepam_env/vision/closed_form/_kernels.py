@@ -112,7 +112,7 @@ def estimate(lines, kmat, rot_cw, t_cw, g, near_b, use_near, b_out, rot_out, a_o
     for i in range(3):
         if not line_to_normal(lines[i, 0], kmat, c1) or not line_to_normal(lines[i, 1], kmat, c2):
             return BAD_LINE, 0
-        ni0, ni1 = KK._COS_A[i], KK._SIN_A[i]
+        ni0, ni1 = KK.LEG_COS[i], KK.LEG_SIN[i]
         for k in range(3):  # y_i = -n_i expressed in the camera frame: R^T y_i
             y_cam[k] = -(rot_cw[0, k] * ni0 + rot_cw[1, k] * ni1)
         status = edge_normals_to_axis(c1, c2, y_cam, radius, u, d)

@@ -74,7 +74,7 @@ class LineEstimator:
     def result(self, mode: str) -> PoseEstimate:
         """The last estimate as a :class:`PoseEstimate` (copies); ``mode`` "nearest" or "working"."""
         if self.status == CFK.OK:
-            return PoseEstimate(Pose._trusted(self.vertices[0].copy(), self.rotation.copy()), self.points.copy(),
+            return PoseEstimate(Pose.unchecked(self.vertices[0].copy(), self.rotation.copy()), self.points.copy(),
                                 self.plucker.copy(), True, "ok", self.n_modes, mode)
         have_points = self.status == CFK.NO_MODE
         return PoseEstimate(None, self.points.copy() if have_points else None,

@@ -83,7 +83,7 @@ def pose_axes(pos, rot, g, rot_cw, t_cw, a_out, pl_out):
     b = np.empty((3, 3))
     KK.platform_vertices(pos, rot, g, b)
     for i in range(3):
-        ca, sa = KK._COS_A[i], KK._SIN_A[i]
+        ca, sa = KK.LEG_COS[i], KK.LEG_SIN[i]
         li = r - (ca * b[i, 0] + sa * b[i, 1])
         a_out[i, 0], a_out[i, 1], a_out[i, 2] = b[i, 0] + li * ca, b[i, 1] + li * sa, b[i, 2]
     axes_plucker(pos, rot, g, rot_cw, t_cw, pl_out)

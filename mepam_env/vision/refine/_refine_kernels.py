@@ -62,7 +62,7 @@ def edge_lines(pos, rot, g, kinv, rot_cw, t_cw, lines_out, jac_out, with_jac):
     nt = np.empty(3)
     dnt = np.empty(3)
     for i in range(3):
-        y0, y1 = -KK._COS_A[i], -KK._SIN_A[i]
+        y0, y1 = -KK.LEG_COS[i], -KK.LEG_SIN[i]
         for k in range(3):
             u[k] = rot_cw[0, k] * y0 + rot_cw[1, k] * y1
             pc[k] = 0.0

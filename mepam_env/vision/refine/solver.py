@@ -119,7 +119,7 @@ def refine_pose(initial_pose: Pose, observations, camera: PinholeCamera | None =
     if status == RK.NO_EDGES:
         return RefinedEstimate(initial_pose, _INF_COV, math.inf, 0, False, False, RK.STATUS_TEXT[status],
                                math.nan if sigma_px is None else float(sigma_px))
-    pose = Pose._trusted(pos, rot)
+    pose = Pose.unchecked(pos, rot)
     rms = math.sqrt(cost / n) if n > 0 else 0.0
     sigma = float(sigma_px) if sigma_px is not None else (math.sqrt(cost / (n - 6)) if n > 6 else math.inf)
     if status == RK.SINGULAR or n <= 6 or not math.isfinite(sigma):
@@ -144,4 +144,4 @@ def refine_closed_form(est, lines: np.ndarray, camera: PinholeCamera, params: ME
         return PoseEstimate(est.pose, est.points, est.plucker, True, "ok (closed form; refinement failed: "
                             + RK.STATUS_TEXT[status] + ")", est.n_modes, est.mode)
     reason = "ok" if status == RK.OK else "ok (refinement " + RK.STATUS_TEXT[status] + ")"
-    return PoseEstimate(Pose._trusted(pos, rot), a, pl, True, reason, est.n_modes, est.mode)
+    return PoseEstimate(Pose.unchecked(pos, rot), a, pl, True, reason, est.n_modes, est.mode)

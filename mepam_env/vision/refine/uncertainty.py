@@ -150,7 +150,7 @@ def observability_map(camera: PinholeCamera | None = None, params: MEPaMParams |
     for k, z in enumerate(zs):
         for j, y in enumerate(ys):
             for i, x in enumerate(xs):
-                pose = Pose._trusted(np.array([x, y, z]) - offset, rot)
+                pose = Pose.unchecked(np.array([x, y, z]) - offset, rot)
                 try:
                     inverse_kinematics(pose, p)
                 except KinematicsError:
