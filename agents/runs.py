@@ -29,7 +29,7 @@ import gymnasium as gym
 import yaml
 from gymnasium import spaces
 
-import mepam_env  # noqa: F401  (registers MEPaM-Haptic-v0 for gym.make)
+import mepam_env  # registers MEPaM-Haptic-v0 for gym.make
 
 from .config import RunConfig, load_config
 
@@ -73,11 +73,29 @@ class SlimInfo(gym.Wrapper):
         return obs, r, term, trunc, {k: info[k] for k in TRAIN_INFO_KEYS if k in info}
 
 
+def make_kwargs(env_id: str, env_kwargs: dict) -> dict:
+    """``env_kwargs`` plus, for a MEPaM id, ``max_episode_steps`` matching its ``episode_length_s`` and
+    ``control_hz`` (:func:`mepam_env.max_episode_steps`; defaults 2.0 s and 1000 Hz), so that the
+    ``TimeLimit`` and the env's own limit agree (no warning at the first reset). Other ids: unchanged."""
+    kw = dict(env_kwargs)
+    if env_id.split(":")[-1].startswith("MEPaM-Haptic") and "max_episode_steps" not in kw:
+        kw["max_episode_steps"] = mepam_env.max_episode_steps(
+            kw.get("episode_length_s", mepam_env.EPISODE_LENGTH_S_DEFAULT),
+            kw.get("control_hz", mepam_env.CONTROL_HZ_DEFAULT))
+    return kw
+
+
+def make_env(env_id: str, **env_kwargs) -> gym.Env:
+    """``gymnasium.make(env_id, **env_kwargs)`` with the matching ``max_episode_steps`` (:func:`make_kwargs`)."""
+    os.environ.setdefault("MUJOCO_GL", "egl")  # before gym.make imports mujoco (through mepam_env.env)
+    return gym.make(env_id, **make_kwargs(env_id, env_kwargs))
+
+
 def make_single_env(env_id: str, env_kwargs: dict, seed: int | None = None, monitor: bool = True,
                     slim_info: bool = False):
-    """One environment (module-level so SubprocVecEnv can pickle it under forkserver/spawn)."""
-    os.environ.setdefault("MUJOCO_GL", "egl")  # before gym.make imports mujoco (through mepam_env.env)
-    env = gym.make(env_id, **env_kwargs)
+    """One environment (module-level so SubprocVecEnv can pickle it under forkserver/spawn):
+    :func:`make_env`, then :class:`SlimInfo` (``slim_info``) and SB3's ``Monitor`` (``monitor``)."""
+    env = make_env(env_id, **env_kwargs)
     if slim_info:
         env = SlimInfo(env)
     if monitor:

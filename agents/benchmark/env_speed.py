@@ -25,13 +25,13 @@ import traceback
 from collections import Counter
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 
 import mepam_env  # noqa: F401  (registers MEPaM-Haptic-v0 for gym.make)
 from mepam_env.env import MEPaMHapticEnv
 from mepam_env.haptics import DEFAULT_CONTROL_DT_S, list_profiles, list_virtual_envs
 
+from ..runs import make_env
 from . import report as R
 from .optional import has_image_extraction
 
@@ -69,7 +69,7 @@ class SpeedRun:
     """One environment, warmed up, timed repeat by repeat (:meth:`time_once`)."""
 
     def __init__(self, env_id: str, kwargs: dict, seed: int = 0, warmup: int = 200) -> None:
-        self.env = gym.make(env_id, disable_env_checker=True, **kwargs)
+        self.env = make_env(env_id, disable_env_checker=True, **kwargs)
         self.env.reset(seed=seed)
         self.env.action_space.seed(seed)
         self.best_s_per_step = math.inf
