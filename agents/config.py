@@ -33,6 +33,8 @@ import yaml
 
 import mepam_env  # noqa: F401  (registers MEPaM-Haptic-v0)
 
+from .paths import resolve_config
+
 # Lazy imports, on purpose: torch / stable_baselines3 (~5-8 s) inside the functions that resolve algorithm,
 # policy and noise names, and mepam_env.env (~3 s: MuJoCo, which reads MUJOCO_GL once, when first imported)
 # in validate_env_kwargs, so that importing this module stays cheap (~0.3 s) and sets nothing up.
@@ -161,13 +163,18 @@ class NormalizeConfig:
 
 @dataclass(frozen=True)
 class EvalConfig:
-    """``EvalCallback`` settings; ``freq`` counts total environment steps (all envs)."""
+    """``EvalCallback`` settings; ``freq`` counts total environment steps (all envs); the episodes are
+    fixed (``profiles`` x ``seed``, see :class:`agents.runs.FixedEpisodes`)."""
 
     enabled: bool = True
     freq: int = 20_000
     n_episodes: int = 4
     deterministic: bool = True
     env_kwargs: dict = field(default_factory=dict)  # merged over RunConfig.env_kwargs for the eval env
+    # Every evaluation runs the same episodes: episode k has profile profiles[k % len(profiles)] and
+    # seed seed + k (agents.runs.FixedEpisodes); null: mepam_env.env.HELD_OUT_PROFILES.
+    profiles: list | None = None
+    seed: int = 10_000
 
 
 @dataclass(frozen=True)
@@ -470,6 +477,8 @@ def apply_overrides(raw: Mapping, overrides) -> dict:
 
 
 def load_raw(path: str | Path) -> dict:
+    """The YAML mapping of a config file, or of a shipped config named ``path`` (:func:`agents.paths.resolve_config`)."""
+    path = resolve_config(path)
     with open(path) as f:
         raw = yaml.safe_load(f) or {}
     if not isinstance(raw, dict):

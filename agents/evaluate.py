@@ -183,27 +183,18 @@ def record_video(spec: AgentSpec, path: str | Path, profile: str, seed: int, pos
 
 
 def write_mp4(path: str | Path, frames: Sequence[np.ndarray], fps: float) -> None:
-    """imageio (needs the imageio-ffmpeg plugin); falls back to OpenCV's mp4v writer."""
+    """H.264 MP4 (yuv420p) through imageio-ffmpeg (a dependency); a clear RuntimeError if it is missing."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        if importlib.util.find_spec("imageio_ffmpeg") is None:
-            raise ImportError("imageio-ffmpeg is not installed")
-        import imageio.v2 as imageio  # lazy: only with the optional imageio-ffmpeg plugin, for --video
+    if importlib.util.find_spec("imageio_ffmpeg") is None:
+        raise RuntimeError(f"cannot write {path}: the H.264 writer needs imageio-ffmpeg, a dependency of "
+                           "mepam-haptic (pip install imageio-ffmpeg)")
+    import imageio.v2 as imageio  # lazy: only for --video
 
-        with imageio.get_writer(str(path), fps=fps, codec="libx264", macro_block_size=8) as w:
-            for f in frames:
-                w.append_data(f)
-        return
-    except (ImportError, ValueError, RuntimeError, OSError):
-        pass
-    h, w = frames[0].shape[:2]
-    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
-    if not vw.isOpened():
-        raise RuntimeError(f"cannot write {path}: no imageio-ffmpeg and OpenCV's writer failed")
-    for f in frames:
-        vw.write(cv2.cvtColor(np.ascontiguousarray(f), cv2.COLOR_RGB2BGR))
-    vw.release()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with imageio.get_writer(str(path), format="FFMPEG", fps=fps, codec="libx264", pixelformat="yuv420p",
+                            macro_block_size=8) as w:
+        for f in frames:
+            w.append_data(np.ascontiguousarray(f))
 
 
 def _jsonable(summaries: dict) -> dict:
@@ -231,7 +222,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="mean action (default)")
     g.add_argument("--stochastic", dest="deterministic", action="store_false", help="sample actions")
     p.add_argument("--compare", help="also run this baseline on the same episodes and print RMSE ratios")
-    p.add_argument("--video", help="write an MP4 of the first profile's first episode")
+    p.add_argument("--video", metavar="PATH.mp4",
+                   help="write an H.264 MP4 (imageio-ffmpeg) of the first profile's first episode to this path")
     p.add_argument("--json", help="write the summaries as JSON")
     return p
 

@@ -32,6 +32,7 @@ from gymnasium import spaces
 import mepam_env  # registers MEPaM-Haptic-v0 for gym.make
 
 from .config import RunConfig, load_config
+from .paths import runs_root
 
 # stable_baselines3 (and torch, ~5-8 s to import) is imported inside the functions that build or load
 # learners, so that evaluating a baseline (agents.evaluate --baseline, the benchmarks) does not load it.
@@ -45,8 +46,10 @@ COMMAND_FILE = "command.txt"
 SUMMARY_FILE = "summary.yaml"
 
 
-def default_run_dir(cfg: RunConfig, root: str | Path = "runs") -> Path:
-    """``<root>/<name>_<algo>_seed<S>_<YYYYmmdd-HHMMSS>`` (a numeric suffix if that exists already)."""
+def default_run_dir(cfg: RunConfig, root: str | Path | None = None) -> Path:
+    """``<root>/<name>_<algo>_seed<S>_<YYYYmmdd-HHMMSS>`` (a numeric suffix if that exists already);
+    ``root`` default: :func:`agents.paths.runs_root` (``$MEPAM_RUNS_DIR``, else ``./runs``)."""
+    root = runs_root() if root is None else root
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     base = Path(root) / f"{cfg.name}_{cfg.algo.lower()}_seed{cfg.seed}_{stamp}"
     out, k = base, 1
@@ -91,6 +94,37 @@ def make_env(env_id: str, **env_kwargs) -> gym.Env:
     return gym.make(env_id, **make_kwargs(env_id, env_kwargs))
 
 
+class FixedEpisodes(gym.Wrapper):
+    """Each ``reset`` starts the next of a fixed list of ``(profile, seed)`` episodes (cycling), with
+    ``reset(seed=seed, options={"profile": profile})``, whatever seed the caller passes; :meth:`restart`
+    goes back to the first. Wrapped around an evaluation env, every evaluation sees the same episodes."""
+
+    def __init__(self, env: gym.Env, episodes) -> None:
+        super().__init__(env)
+        self.episodes = [(str(p), int(s)) for p, s in episodes]
+        if not self.episodes:
+            raise ValueError("FixedEpisodes needs at least one (profile, seed) episode")
+        self.index = 0
+
+    def restart(self) -> None:
+        self.index = 0
+
+    def reset(self, *, seed=None, options=None):
+        profile, s = self.episodes[self.index % len(self.episodes)]
+        self.index += 1
+        return self.env.reset(seed=s, options={**(options or {}), "profile": profile})
+
+
+def held_out_episodes(n: int, seed: int = 10_000, profiles=None) -> list[tuple[str, int]]:
+    """``n`` episodes ``(profiles[k % len(profiles)], seed + k)``; ``profiles`` default: the held-out set."""
+    if profiles is None:
+        from mepam_env.env import HELD_OUT_PROFILES  # MuJoCo: only when an eval env is built
+
+        profiles = HELD_OUT_PROFILES
+    profiles = list(profiles)
+    return [(profiles[k % len(profiles)], seed + k) for k in range(n)]
+
+
 def make_single_env(env_id: str, env_kwargs: dict, seed: int | None = None, monitor: bool = True,
                     slim_info: bool = False):
     """One environment (module-level so SubprocVecEnv can pickle it under forkserver/spawn):
@@ -107,10 +141,11 @@ def make_single_env(env_id: str, env_kwargs: dict, seed: int | None = None, moni
     return env
 
 
-def _thunk(env_id, env_kwargs, seed, slim_info=True):
+def _thunk(env_id, env_kwargs, seed, slim_info=True, episodes=None):
     if multiprocessing.parent_process() is not None:  # a SubprocVecEnv worker: leave Ctrl-C to the learner
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-    return make_single_env(env_id, env_kwargs, seed, slim_info=slim_info)
+    env = make_single_env(env_id, env_kwargs, seed, slim_info=slim_info)
+    return env if episodes is None else FixedEpisodes(env, episodes)
 
 
 def is_image_obs(space) -> bool:
@@ -140,17 +175,19 @@ def algo_gamma(cfg: RunConfig) -> float:
 
 
 def build_vec_env(cfg: RunConfig, env_kwargs: dict, n_envs: int, seed: int, vec_env: str | None = None,
-                  training: bool = True, vecnormalize_path: str | Path | None = None, slim_info: bool = True):
+                  training: bool = True, vecnormalize_path: str | Path | None = None, slim_info: bool = True,
+                  episodes=None):
     """``n_envs`` envs in a Dummy/SubprocVecEnv, VecNormalize (per ``cfg.normalize``, or loaded from
     ``vecnormalize_path``), and VecTransposeImage for image observations.
 
     ``training=False``: the statistics are frozen and rewards are not normalised (evaluation).
     ``slim_info``: only the scalar info entries of :data:`TRAIN_INFO_KEYS` (faster).
+    ``episodes``: ``(profile, seed)`` pairs: each env is wrapped in :class:`FixedEpisodes` (evaluation).
     """
     from stable_baselines3.common.vec_env import (DummyVecEnv, SubprocVecEnv, VecNormalize,  # SB3: note at the top
                                                   VecTransposeImage)
 
-    fns = [partial(_thunk, cfg.env_id, env_kwargs, seed + i, slim_info) for i in range(n_envs)]
+    fns = [partial(_thunk, cfg.env_id, env_kwargs, seed + i, slim_info, episodes) for i in range(n_envs)]
     kind = vec_env or cfg.vec_env
     if kind == "subproc" and n_envs > 1:
         venv = SubprocVecEnv(fns, start_method=cfg.start_method)

@@ -1,12 +1,17 @@
 """Train an SB3 agent on MEPaM-Haptic-v0 from a YAML config (rl-baselines3-zoo style).
 
-    python -m agents.train --config configs/ppo_residual_plucker.yaml \\
+    python -m agents.train --config ppo_residual_plucker \\
         [--set key.sub=value ...] [--total-timesteps N] [--seed S] [--n-envs N] [--out RUN_DIR] [--runs-root runs]
+
+(``mepam-train`` once installed.) ``--config`` is a YAML file or the name of a shipped config
+(``agents/configs/NAME.yaml``: ppo_residual_plucker, sac_residual_plucker, ppo_residual_image).
 
 ``--set`` values are read with ``yaml.safe_load`` (``--set hyperparams.gamma=0.98``,
 ``--set env_kwargs.profile=[ramp,chirp]``, ``--set eval.enabled=false``). ``--out`` is the run
 directory itself (default ``<runs-root>/<name>_<algo>_seed<S>_<timestamp>``). The directory layout
 is in :mod:`agents.runs`. Ctrl-C stops training and still saves the model and the statistics.
+Evaluations run fixed held-out episodes (``eval.profiles``, ``eval.seed``); TensorBoard gets
+``eval/force_rmse_n``, ``eval/moment_rmse_nm`` and ``rollout/force_rmse_n`` (:mod:`agents.callbacks`).
 """
 
 from __future__ import annotations
@@ -23,11 +28,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import torch  # noqa: E402
 import yaml  # noqa: E402
-from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback  # noqa: E402
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback  # noqa: E402
+
+from .callbacks import FixedEpisodesEvalCallback, TransparencyLogger  # noqa: E402
 
 from .config import ConfigError, RunConfig, apply_overrides, dump_config, load_raw, parse_config  # noqa: E402
+from .paths import RUNS_DIR_ENV, runs_root, shipped_configs  # noqa: E402
 from .runs import (BEST_VECNORM_FILE, COMMAND_FILE, CONFIG_FILE, MODEL_FILE, VECNORM_FILE,  # noqa: E402
-                   build_vec_env, default_run_dir, write_summary)
+                   build_vec_env, default_run_dir, held_out_episodes, write_summary)
 
 
 class SaveVecNormalize(BaseCallback):
@@ -45,9 +53,9 @@ class SaveVecNormalize(BaseCallback):
 
 
 def _callbacks(cfg: RunConfig, run_dir: Path, eval_env):
-    cbs = []
+    cbs = [TransparencyLogger()]
     if cfg.eval.enabled and eval_env is not None:
-        cbs.append(EvalCallback(eval_env, callback_on_new_best=SaveVecNormalize(run_dir),
+        cbs.append(FixedEpisodesEvalCallback(eval_env, callback_on_new_best=SaveVecNormalize(run_dir),
                                 n_eval_episodes=cfg.eval.n_episodes, eval_freq=max(cfg.eval.freq // cfg.n_envs, 1),
                                 log_path=str(run_dir / "eval"), best_model_save_path=str(run_dir),
                                 deterministic=cfg.eval.deterministic, verbose=cfg.verbose))
@@ -60,7 +68,7 @@ def _callbacks(cfg: RunConfig, run_dir: Path, eval_env):
 
 
 def train(cfg: RunConfig, run_dir: str | Path | None = None, command: str | None = None,
-          runs_root: str | Path = "runs") -> Path:
+          runs_root: str | Path | None = None) -> Path:
     """Train per ``cfg`` into ``run_dir`` (created; default :func:`agents.runs.default_run_dir`).
 
     Returns the run directory. KeyboardInterrupt stops training early; the model and the
@@ -81,7 +89,8 @@ def train(cfg: RunConfig, run_dir: str | Path | None = None, command: str | None
     env = build_vec_env(cfg, cfg.env_kwargs, cfg.n_envs, cfg.seed)
     eval_env = None
     if cfg.eval.enabled:
-        eval_env = build_vec_env(cfg, cfg.eval_env_kwargs(), 1, cfg.seed + 10_000, vec_env="dummy", training=False)
+        eval_env = build_vec_env(cfg, cfg.eval_env_kwargs(), 1, cfg.eval.seed, vec_env="dummy", training=False,
+                                 episodes=held_out_episodes(cfg.eval.n_episodes, cfg.eval.seed, cfg.eval.profiles))
     model = algo(cfg.policy, env, policy_kwargs=cfg.sb3_policy_kwargs() or None,
                  tensorboard_log=str(run_dir / "tb") if cfg.tensorboard else None, seed=cfg.seed,
                  verbose=cfg.verbose, device=cfg.device, **cfg.sb3_hyperparams())
@@ -110,14 +119,17 @@ def train(cfg: RunConfig, run_dir: str | Path | None = None, command: str | None
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m agents.train", description=__doc__.split("\n\n")[0])
-    p.add_argument("--config", "-c", required=True, help="YAML run config (configs/*.yaml)")
+    p.add_argument("--config", "-c", required=True,
+                   help=f"YAML run config: a path, or the name of a shipped one ({', '.join(shipped_configs())})")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key (dotted path; value parsed as YAML); repeatable")
     p.add_argument("--total-timesteps", "-n", type=int, help="shortcut for --set total_timesteps=N")
     p.add_argument("--seed", type=int, help="shortcut for --set seed=S")
     p.add_argument("--n-envs", type=int, help="shortcut for --set n_envs=N")
     p.add_argument("--out", "-o", help="run directory (default: <runs-root>/<name>_<algo>_seed<S>_<timestamp>)")
-    p.add_argument("--runs-root", default="runs", help="parent of default run directories (default: runs)")
+    p.add_argument("--runs-root", default=str(runs_root()),
+                   help=f"parent of default run directories (default: %(default)s: ${RUNS_DIR_ENV} if set, "
+                        "else runs under the current directory)")
     p.add_argument("--print-config", action="store_true", help="print the resolved config and exit")
     return p
 

@@ -54,6 +54,7 @@ import numpy as np  # noqa: E402
 
 from agents.baselines import DampedInertiaResidual, ZeroResidual  # noqa: E402
 from agents.metrics import NormalizedAgent, run_episode  # noqa: E402
+from agents.paths import results_dir, results_help  # noqa: E402
 from agents.runs import load_run  # noqa: E402  (imports torch / SB3 only when a run is loaded)
 from mepam_env.env import HELD_OUT_PROFILES, MEPaMHapticEnv  # noqa: E402
 from mepam_env.haptics import HOME_CENTROID_M, PlaneWall, Sphere, Spring  # noqa: E402
@@ -263,7 +264,7 @@ def table(rows: list[dict], keys: tuple[str, ...]) -> tuple[str, list, list]:
 # ---- command line ----------------------------------------------------------------------
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, default=Path("results/controllers"), help="output directory")
+    parser.add_argument("--out", type=Path, default=results_dir("controllers"), help=results_help("controllers"))
     parser.add_argument("--quick", action="store_true",
                         help=f"sub-grid: {', '.join(QUICK['sources'])} x {', '.join(QUICK['profiles'])} x "
                              f"{', '.join(QUICK['tasks'])}, 1 seed, {QUICK['episode_s']} s episodes")

@@ -31,6 +31,7 @@ import mepam_env  # noqa: F401  (registers MEPaM-Haptic-v0 for gym.make)
 from mepam_env.env import MEPaMHapticEnv
 from mepam_env.haptics import DEFAULT_CONTROL_DT_S, list_profiles, list_virtual_envs
 
+from ..paths import results_dir, results_help
 from ..runs import make_env
 from . import report as R
 from .optional import has_image_extraction
@@ -198,7 +199,7 @@ SWEEP_HEADERS = ("obs", "action", "source", "steps", "episodes", "NaN obs", "NaN
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, default=Path("results/env"), help="output directory")
+    parser.add_argument("--out", type=Path, default=results_dir("env"), help=results_help("env"))
     parser.add_argument("--quick", action="store_true", help="short timing loops and a 2,700-step sweep")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--sweep-steps", type=int, default=None,

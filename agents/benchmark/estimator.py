@@ -35,6 +35,7 @@ from mepam_env.vision.filtering import PoseFilter, exp_rotation, log_rotation
 from mepam_env.vision.refine import EdgeObservations, gaussian_edge_points, refine_pose
 from mepam_env.vision.uncertainty import crlb, observability_map
 
+from ..paths import results_dir, results_help
 from . import estimator_filter as F
 from . import estimator_plots as EP
 from . import report as R
@@ -172,7 +173,7 @@ def observability_study(out: Path) -> tuple[list[list], list[Path], dict]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, default=Path("results/estimator"), help="output directory")
+    parser.add_argument("--out", type=Path, default=results_dir("estimator"), help=results_help("estimator"))
     parser.add_argument("--quick", action="store_true", help="40 poses, 5 s trajectories, fewer timing batches")
     parser.add_argument("--seed", type=int, default=0, help="seed of the one numpy Generator")
     parser.add_argument("--n-poses", type=int, default=200, help="workspace poses of the accuracy study")

@@ -30,6 +30,7 @@ import numpy as np
 from mepam_env.kinematics import forward_kinematics, inverse_kinematics, jacobian
 from mepam_env.vision import estimate_pose_from_lines, estimate_poses_from_lines, leg_edge_lines
 
+from ..paths import results_dir, results_help
 from . import pose_plots as P
 from . import report as R
 from .trajectory import actuator_trajectory, tracked_poses
@@ -250,7 +251,7 @@ def save_arrays(traj: Trajectory, tracks: list[Track], path: Path) -> Path:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, default=Path("results/pose"), help="output directory")
+    parser.add_argument("--out", type=Path, default=results_dir("pose"), help=results_help("pose"))
     parser.add_argument("--quick", action="store_true", help="100 Hz trajectory and fewer timing batches")
     parser.add_argument("--seed", type=int, default=0, help="seed of the one numpy Generator")
     parser.add_argument("--batch-n", type=int, default=100_000, help="lines in the batched-estimator benchmark")

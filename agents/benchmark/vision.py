@@ -42,6 +42,7 @@ from mepam_env.sim import MEPaMSim  # noqa: E402
 from mepam_env.vision import (ExtractionSettings, estimate_pose_from_lines, extract_leg_lines,  # noqa: E402
                               leg_edge_lines, line_distance_px)
 
+from ..paths import results_dir, results_help
 from . import report as R  # noqa: E402
 
 RESOLUTIONS = ((2048, 1536), (640, 480))
@@ -49,7 +50,7 @@ LEG_BGR = ((60, 60, 255), (60, 220, 60), (255, 140, 40))  # leg 1 red, 2 green, 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", default="results/vision", help="output directory")
+    parser.add_argument("--out", default=str(results_dir("vision")), help=results_help("vision"))
     parser.add_argument("--quick", action="store_true", help="10 poses and fewer timing frames (smoke run)")
     parser.add_argument("--n-poses", type=int, default=50, help="random workspace poses")
     parser.add_argument("--seed", type=int, default=0, help="seed of the pose sampler")

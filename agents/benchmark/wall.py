@@ -35,6 +35,7 @@ import numpy as np
 
 from agents.baselines import ZeroResidual
 from agents.metrics import run_episode
+from agents.paths import results_dir, results_help
 from mepam_env.env import MEPaMHapticEnv
 from mepam_env.haptics import (DEFAULT_CONTROL_DT_S, HOME_CENTROID_M, PASSIVITY_MARGIN, PlaneWall, make_profile,
                               passivity_min_damping)
@@ -167,7 +168,7 @@ def b_table(rows: list[dict]) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, default=Path("results/wall"), help="output directory")
+    parser.add_argument("--out", type=Path, default=results_dir("wall"), help=results_help("wall"))
     parser.add_argument("--quick", action="store_true", help="shorter episodes, one seed per noisy source")
     parser.add_argument("--seeds", type=int, default=None,
                         help="seeds per random (gaussian) source in (a) (default 3; quick 1)")
