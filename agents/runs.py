@@ -11,6 +11,10 @@ A run directory holds::
     eval/evaluations.npz EvalCallback log
     tb/                  TensorBoard logs (tensorboard: true)
     summary.yaml         timesteps done, wall time, interrupted flag
+
+Environments: :func:`make_env` (``gymnasium.make`` with the matching ``max_episode_steps``),
+:func:`make_single_env` (+ :class:`SlimInfo`, Monitor), :func:`build_vec_env` (vector env,
+VecNormalize); evaluation episodes: :class:`FixedEpisodes`, :func:`held_out_episodes`.
 """
 
 from __future__ import annotations
@@ -60,13 +64,22 @@ def default_run_dir(cfg: RunConfig, root: str | Path | None = None) -> Path:
     return out
 
 
-TRAIN_INFO_KEYS = ("force_error_n", "moment_error_nm", "saturation", "estimation_error_m", "termination")
-"""Scalar ``info`` entries kept by :class:`SlimInfo` (for training: the rest is not needed, and
-DummyVecEnv deep-copies every info dict each step, which cost ~30 % of the step time)."""
+TRAIN_INFO_KEYS = ("force_error_n", "moment_error_nm", "saturation", "estimation_error_m", "termination",
+                   "termination_code")
+"""The ``info`` entries :class:`SlimInfo` keeps: what training needs (the RMSE callbacks of
+:mod:`agents.callbacks`, SB3's Monitor and the termination reason)."""
 
 
 class SlimInfo(gym.Wrapper):
-    """Keep only the scalar ``info`` entries in :data:`TRAIN_INFO_KEYS`."""
+    """Keep only the scalar ``info`` entries in :data:`TRAIN_INFO_KEYS` (the training envs of
+    :func:`build_vec_env` use it: ``slim_info=True``).
+
+    Why not the env's ``info_mode="scalars"``: DummyVecEnv deep-copies every info dict each step, and
+    ``scalars`` still carries a dozen arrays (poses, wrenches, torques); measured with
+    ``scripts/info_mode_speed.py`` (DummyVecEnv(4), env steps per CPU second, two runs, README):
+    full 1.00, scalars 1.09 / 0.95, full + SlimInfo 1.12 / 1.16, scalars + SlimInfo 1.01 / 1.05.
+    Use ``info_mode="scalars"`` where every key must stack into arrays (``gymnasium.make_vec``).
+    """
 
     def reset(self, **kw):
         obs, info = self.env.reset(**kw)

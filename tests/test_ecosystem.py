@@ -151,12 +151,13 @@ def test_record_video_duration_matches_simulated_time(tmp_path):
     n_steps = 200
     env = gym.make(ID, render_mode="rgb_array_list", render_size=SMALL, pose_source="oracle")
     assert env.metadata["render_fps"] == 50
-    env = gym.wrappers.RecordVideo(env, str(tmp_path), episode_trigger=lambda k: k == 0, disable_logger=True)
+    env = gym.wrappers.RecordVideo(env, str(tmp_path / "videos"), episode_trigger=lambda k: k == 0,
+                                   disable_logger=True)
     env.reset(seed=0)
     for _ in range(n_steps):
         env.step(np.zeros(6, np.float32))
     env.close()
-    (video,) = tmp_path.glob("*.mp4")
+    (video,) = (tmp_path / "videos").glob("*.mp4")
     frames, fps, codec = _video_props(video)
     assert fps == 50.0
     dt = env.unwrapped.dt
@@ -243,12 +244,23 @@ def test_make_vec_with_scalar_info_gives_numeric_arrays():
     assert infos["wrench_commanded"].shape == (2, 6)
 
 
-def test_training_info_variant_is_public():
-    from agents.runs import TRAIN_INFO_KEYS, build_vec_env  # noqa: F401  (documented names)
-    from agents import runs
+def test_training_envs_keep_the_documented_info_keys():
+    from agents.runs import TRAIN_INFO_KEYS, SlimInfo, make_single_env
 
-    assert "force_error_n" in TRAIN_INFO_KEYS and "moment_error_nm" in TRAIN_INFO_KEYS
-    assert runs.TRAIN_INFO_MODE in ("full", "scalars")
+    env = make_single_env(ID, {"pose_source": "oracle"}, seed=0, slim_info=True)
+    assert any(isinstance(w, SlimInfo) for w in _chain(env))
+    env.reset(seed=0)
+    *_, info = env.step(np.zeros(6, np.float32))
+    assert {"force_error_n", "moment_error_nm", "termination"} <= set(info) <= set(TRAIN_INFO_KEYS)
+    env.close()
+
+
+def _chain(env):
+    while True:
+        yield env
+        if not hasattr(env, "env"):
+            return
+        env = env.env
 
 
 # ---------------------------------------------------------------- 6. rl-zoo3
@@ -343,5 +355,12 @@ def test_render_modes_and_camera_through_the_wrapper_chain(monkeypatch):
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    from mepam_env.env import MEPaMHapticEnv
+
     with pytest.raises(ValueError, match="display"):
-        gym.make(ID, render_mode="human")
+        MEPaMHapticEnv(render_mode="human")
+    # gym.make: headless, "human" is not in metadata["render_modes"], so Gymnasium wraps the env in its
+    # HumanRendering (pygame) instead; either way an error is raised before the first step
+    with pytest.raises((ValueError, gym.error.DependencyNotInstalled)):
+        env = gym.make(ID, render_mode="human", render_size=SMALL, pose_source="oracle")
+        env.reset(seed=0)
