@@ -76,8 +76,8 @@ class SlimInfo(gym.Wrapper):
 
     Why not the env's ``info_mode="scalars"``: DummyVecEnv deep-copies every info dict each step, and
     ``scalars`` still carries a dozen arrays (poses, wrenches, torques); measured with
-    ``scripts/info_mode_speed.py`` (DummyVecEnv(4), env steps per CPU second, two runs, README):
-    full 1.00, scalars 1.09 / 0.95, full + SlimInfo 1.12 / 1.16, scalars + SlimInfo 1.01 / 1.05.
+    ``scripts/info_mode_speed.py`` (DummyVecEnv(4), env steps per CPU second, mean of three runs, table in
+    the README): full 1.00, scalars 1.06, full + SlimInfo 1.17, scalars + SlimInfo 1.11.
     Use ``info_mode="scalars"`` where every key must stack into arrays (``gymnasium.make_vec``).
     """
 
