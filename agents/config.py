@@ -477,7 +477,8 @@ def apply_overrides(raw: Mapping, overrides) -> dict:
 
 
 def load_raw(path: str | Path) -> dict:
-    """The YAML mapping of a config file, or of a shipped config named ``path`` (:func:`agents.paths.resolve_config`)."""
+    """The YAML mapping of a config file, or of the shipped config named ``path``
+    (:func:`agents.paths.resolve_config`)."""
     path = resolve_config(path)
     with open(path) as f:
         raw = yaml.safe_load(f) or {}

@@ -38,6 +38,7 @@ from mepam_env.env import HELD_OUT_PROFILES  # noqa: E402
 from .baselines import BASELINES  # noqa: E402
 from .config import ConfigError, load_config, parse_override, validate_env_kwargs  # noqa: E402
 from .metrics import METRIC_KEYS, EpisodeResult, NormalizedAgent, run_episode, run_episodes, summarize  # noqa: E402
+from .paths import prog  # noqa: E402
 from .runs import load_run, make_single_env  # noqa: E402
 
 EVAL_EPISODE_LENGTH_S = 2.0
@@ -203,11 +204,13 @@ def _jsonable(summaries: dict) -> dict:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m agents.evaluate", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog=prog("mepam-evaluate", "agents.evaluate"),
+                                description=__doc__.split("\n\n")[0])
     p.add_argument("run_dir", nargs="*", help="run directory written by agents.train (several: one table each, "
                    "and with --compare a table of ratios over the runs, e.g. seeds)")
     p.add_argument("--baseline", help="evaluate a baseline instead: zero | handwritten | random")
-    p.add_argument("--config", help="with --baseline: take the env kwargs from this run config")
+    p.add_argument("--config",
+                   help="with --baseline: take the env kwargs from this run config (a path or a shipped name)")
     p.add_argument("--model", default="final", help="final (model.zip), best (best_model.zip) or a .zip path")
     p.add_argument("--episodes", "-n", type=int, default=5, help="episodes per profile (default 5)")
     p.add_argument("--profile", "-p", nargs="+", action="extend", help="profiles (default: the held-out set)")

@@ -15,6 +15,7 @@ shipped configs        ``agents/configs/*.yaml`` inside the installed package;
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 RUNS_DIR_ENV = "MEPAM_RUNS_DIR"
@@ -57,3 +58,8 @@ def resolve_config(name_or_path: str | Path) -> Path:
             return c
     raise FileNotFoundError(f"no config {str(name_or_path)!r}: not a file, and not a shipped config "
                             f"(shipped: {', '.join(shipped_configs())})")
+
+
+def prog(script: str, module: str) -> str:
+    """argparse ``prog``: the console script's name when started as ``script``, else ``python -m module``."""
+    return script if Path(sys.argv[0]).name == script else f"python -m {module}"

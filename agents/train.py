@@ -33,7 +33,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback 
 from .callbacks import FixedEpisodesEvalCallback, TransparencyLogger  # noqa: E402
 
 from .config import ConfigError, RunConfig, apply_overrides, dump_config, load_raw, parse_config  # noqa: E402
-from .paths import RUNS_DIR_ENV, runs_root, shipped_configs  # noqa: E402
+from .paths import RUNS_DIR_ENV, prog, runs_root, shipped_configs  # noqa: E402
 from .runs import (BEST_VECNORM_FILE, COMMAND_FILE, CONFIG_FILE, MODEL_FILE, VECNORM_FILE,  # noqa: E402
                    build_vec_env, default_run_dir, held_out_episodes, write_summary)
 
@@ -118,7 +118,8 @@ def train(cfg: RunConfig, run_dir: str | Path | None = None, command: str | None
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m agents.train", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog=prog("mepam-train", "agents.train"),
+                                description=__doc__.split("\n\n")[0])
     p.add_argument("--config", "-c", required=True,
                    help=f"YAML run config: a path, or the name of a shipped one ({', '.join(shipped_configs())})")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",

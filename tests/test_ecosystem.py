@@ -177,7 +177,8 @@ def test_write_mp4_is_h264_and_missing_writer_is_one_clear_error(tmp_path, monke
     assert (n, fps, codec) == (10, 50.0, "h264")
 
     real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "imageio_ffmpeg" else real(name, *a))
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "imageio_ffmpeg" else real(name, *a))
     with pytest.raises(RuntimeError, match="imageio-ffmpeg"):
         evaluate.write_mp4(tmp_path / "b.mp4", frames, 50)
     assert not (tmp_path / "b.mp4").exists()
@@ -193,10 +194,10 @@ def test_fixed_episodes_repeat_after_restart():
     first = [env.reset(seed=123) for _ in range(3)]
     env.restart()
     again = [env.reset() for _ in range(2)]
-    names = [HELD_OUT_PROFILES.index(p) for p, _ in eps[:2]]
     from mepam_env.env.info import PROFILE_CODES
 
-    assert [info["profile_id"] for _, info in first] == [PROFILE_CODES.index(HELD_OUT_PROFILES[i]) for i in names + names[:1]]
+    expected = [PROFILE_CODES.index(p) for p, _ in eps[:2] + eps[:1]]
+    assert [info["profile_id"] for _, info in first] == expected
     for (o1, i1), (o2, i2) in zip(first[:2], again):
         np.testing.assert_array_equal(o1, o2)
         assert i1["profile_id"] == i2["profile_id"]

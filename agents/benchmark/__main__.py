@@ -13,6 +13,8 @@ import argparse
 import importlib
 import sys
 
+from ..paths import prog
+
 MODES: dict[str, tuple[str, str]] = {
     # name: (module, one-line help)
     "pose": ("agents.benchmark.pose", "paper section IV reproduction (Figs 10-15) and pose-estimator speed"),
@@ -30,7 +32,8 @@ MODES: dict[str, tuple[str, str]] = {
 
 def build_parser(argv: list[str]) -> argparse.ArgumentParser:
     """The parser; the options of the mode named in ``argv`` (if any) are added by its module."""
-    parser = argparse.ArgumentParser(prog="python -m agents.benchmark", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=prog("mepam-benchmark", "agents.benchmark"),
+                                     description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="mode", metavar="MODE", required=True)
     selected = next((a for a in argv if a in MODES), None)
     for name, (module, help_text) in MODES.items():
