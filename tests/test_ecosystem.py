@@ -222,6 +222,8 @@ def test_short_training_writes_rmse_to_tensorboard(tmp_path):
     acc = EventAccumulator(str(event_dir))
     acc.Reload()
     tags = set(acc.Tags()["scalars"])
+    # rollout/* needs 1,000 steps before a rollout's end records it: in a 256-step run only the dump at
+    # the end of training writes it
     for tag in ("eval/force_rmse_n", "eval/moment_rmse_nm", "rollout/force_rmse_n", "rollout/moment_rmse_nm",
                 "train/loss"):
         assert tag in tags, (tag, sorted(tags))
