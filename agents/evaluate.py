@@ -38,6 +38,7 @@ from mepam_env.env import HELD_OUT_PROFILES  # noqa: E402
 from .baselines import BASELINES  # noqa: E402
 from .config import ConfigError, load_config, parse_override, validate_env_kwargs  # noqa: E402
 from .metrics import METRIC_KEYS, EpisodeResult, NormalizedAgent, run_episode, run_episodes, summarize  # noqa: E402
+from .paths import prog  # noqa: E402
 from .runs import load_run, make_single_env  # noqa: E402
 
 EVAL_EPISODE_LENGTH_S = 2.0
@@ -183,27 +184,18 @@ def record_video(spec: AgentSpec, path: str | Path, profile: str, seed: int, pos
 
 
 def write_mp4(path: str | Path, frames: Sequence[np.ndarray], fps: float) -> None:
-    """imageio (needs the imageio-ffmpeg plugin); falls back to OpenCV's mp4v writer."""
+    """H.264 MP4 (yuv420p) through imageio-ffmpeg (a dependency); a clear RuntimeError if it is missing."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        if importlib.util.find_spec("imageio_ffmpeg") is None:
-            raise ImportError("imageio-ffmpeg is not installed")
-        import imageio.v2 as imageio  # lazy: only with the optional imageio-ffmpeg plugin, for --video
+    if importlib.util.find_spec("imageio_ffmpeg") is None:
+        raise RuntimeError(f"cannot write {path}: the H.264 writer needs imageio-ffmpeg, a dependency of "
+                           "mepam-haptic (pip install imageio-ffmpeg)")
+    import imageio.v2 as imageio  # lazy: only for --video
 
-        with imageio.get_writer(str(path), fps=fps, codec="libx264", macro_block_size=8) as w:
-            for f in frames:
-                w.append_data(f)
-        return
-    except (ImportError, ValueError, RuntimeError, OSError):
-        pass
-    h, w = frames[0].shape[:2]
-    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
-    if not vw.isOpened():
-        raise RuntimeError(f"cannot write {path}: no imageio-ffmpeg and OpenCV's writer failed")
-    for f in frames:
-        vw.write(cv2.cvtColor(np.ascontiguousarray(f), cv2.COLOR_RGB2BGR))
-    vw.release()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with imageio.get_writer(str(path), format="FFMPEG", fps=fps, codec="libx264", pixelformat="yuv420p",
+                            macro_block_size=8) as w:
+        for f in frames:
+            w.append_data(np.ascontiguousarray(f))
 
 
 def _jsonable(summaries: dict) -> dict:
@@ -212,11 +204,13 @@ def _jsonable(summaries: dict) -> dict:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m agents.evaluate", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog=prog("mepam-evaluate", "agents.evaluate"),
+                                description=__doc__.split("\n\n")[0])
     p.add_argument("run_dir", nargs="*", help="run directory written by agents.train (several: one table each, "
                    "and with --compare a table of ratios over the runs, e.g. seeds)")
     p.add_argument("--baseline", help="evaluate a baseline instead: zero | handwritten | random")
-    p.add_argument("--config", help="with --baseline: take the env kwargs from this run config")
+    p.add_argument("--config",
+                   help="with --baseline: take the env kwargs from this run config (a path or a shipped name)")
     p.add_argument("--model", default="final", help="final (model.zip), best (best_model.zip) or a .zip path")
     p.add_argument("--episodes", "-n", type=int, default=5, help="episodes per profile (default 5)")
     p.add_argument("--profile", "-p", nargs="+", action="extend", help="profiles (default: the held-out set)")
@@ -231,7 +225,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="mean action (default)")
     g.add_argument("--stochastic", dest="deterministic", action="store_false", help="sample actions")
     p.add_argument("--compare", help="also run this baseline on the same episodes and print RMSE ratios")
-    p.add_argument("--video", help="write an MP4 of the first profile's first episode")
+    p.add_argument("--video", metavar="PATH.mp4",
+                   help="write an H.264 MP4 (imageio-ffmpeg) of the first profile's first episode to this path")
     p.add_argument("--json", help="write the summaries as JSON")
     return p
 

@@ -11,6 +11,10 @@ A run directory holds::
     eval/evaluations.npz EvalCallback log
     tb/                  TensorBoard logs (tensorboard: true)
     summary.yaml         timesteps done, wall time, interrupted flag
+
+Environments: :func:`make_env` (``gymnasium.make`` with the matching ``max_episode_steps``),
+:func:`make_single_env` (+ :class:`SlimInfo`, Monitor), :func:`build_vec_env` (vector env,
+VecNormalize); evaluation episodes: :class:`FixedEpisodes`, :func:`held_out_episodes`.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import multiprocessing
 import os
 import pickle
 import signal
+import warnings
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -29,9 +34,10 @@ import gymnasium as gym
 import yaml
 from gymnasium import spaces
 
-import mepam_env  # noqa: F401  (registers MEPaM-Haptic-v0 for gym.make)
+import mepam_env  # registers MEPaM-Haptic-v0 for gym.make
 
 from .config import RunConfig, load_config
+from .paths import runs_root
 
 # stable_baselines3 (and torch, ~5-8 s to import) is imported inside the functions that build or load
 # learners, so that evaluating a baseline (agents.evaluate --baseline, the benchmarks) does not load it.
@@ -45,8 +51,10 @@ COMMAND_FILE = "command.txt"
 SUMMARY_FILE = "summary.yaml"
 
 
-def default_run_dir(cfg: RunConfig, root: str | Path = "runs") -> Path:
-    """``<root>/<name>_<algo>_seed<S>_<YYYYmmdd-HHMMSS>`` (a numeric suffix if that exists already)."""
+def default_run_dir(cfg: RunConfig, root: str | Path | None = None) -> Path:
+    """``<root>/<name>_<algo>_seed<S>_<YYYYmmdd-HHMMSS>`` (a numeric suffix if that exists already);
+    ``root`` default: :func:`agents.paths.runs_root` (``$MEPAM_RUNS_DIR``, else ``./runs``)."""
+    root = runs_root() if root is None else root
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     base = Path(root) / f"{cfg.name}_{cfg.algo.lower()}_seed{cfg.seed}_{stamp}"
     out, k = base, 1
@@ -56,13 +64,22 @@ def default_run_dir(cfg: RunConfig, root: str | Path = "runs") -> Path:
     return out
 
 
-TRAIN_INFO_KEYS = ("force_error_n", "moment_error_nm", "saturation", "estimation_error_m", "termination")
-"""Scalar ``info`` entries kept by :class:`SlimInfo` (for training: the rest is not needed, and
-DummyVecEnv deep-copies every info dict each step, which cost ~30 % of the step time)."""
+TRAIN_INFO_KEYS = ("force_error_n", "moment_error_nm", "saturation", "estimation_error_m", "termination",
+                   "termination_code")
+"""The ``info`` entries :class:`SlimInfo` keeps: what training needs (the RMSE callbacks of
+:mod:`agents.callbacks`, SB3's Monitor and the termination reason)."""
 
 
 class SlimInfo(gym.Wrapper):
-    """Keep only the scalar ``info`` entries in :data:`TRAIN_INFO_KEYS`."""
+    """Keep only the scalar ``info`` entries in :data:`TRAIN_INFO_KEYS` (the training envs of
+    :func:`build_vec_env` use it: ``slim_info=True``).
+
+    Why not the env's ``info_mode="scalars"``: DummyVecEnv deep-copies every info dict each step, and
+    ``scalars`` still carries a dozen arrays (poses, wrenches, torques); measured with
+    ``scripts/info_mode_speed.py`` (DummyVecEnv(4), env steps per CPU second, mean of three runs, table in
+    the README): full 1.00, scalars 1.06, full + SlimInfo 1.17, scalars + SlimInfo 1.11.
+    Use ``info_mode="scalars"`` where every key must stack into arrays (``gymnasium.make_vec``).
+    """
 
     def reset(self, **kw):
         obs, info = self.env.reset(**kw)
@@ -73,11 +90,84 @@ class SlimInfo(gym.Wrapper):
         return obs, r, term, trunc, {k: info[k] for k in TRAIN_INFO_KEYS if k in info}
 
 
+def make_kwargs(env_id: str, env_kwargs: dict) -> dict:
+    """``env_kwargs`` plus, for a MEPaM id, ``max_episode_steps`` matching its ``episode_length_s`` and
+    ``control_hz`` (:func:`mepam_env.max_episode_steps`; defaults 2.0 s and 1000 Hz), so that the
+    ``TimeLimit`` and the env's own limit agree (no warning at the first reset). Other ids: unchanged."""
+    kw = dict(env_kwargs)
+    if env_id.split(":")[-1].startswith("MEPaM-Haptic") and "max_episode_steps" not in kw:
+        kw["max_episode_steps"] = mepam_env.max_episode_steps(
+            kw.get("episode_length_s", mepam_env.EPISODE_LENGTH_S_DEFAULT),
+            kw.get("control_hz", mepam_env.CONTROL_HZ_DEFAULT))
+    return kw
+
+
+class MatchedTimeLimit(gym.Wrapper):
+    """Marks an env made with a ``max_episode_steps`` equal to its own limit: its first ``reset`` drops the
+    env's "differs from the registered max_episode_steps" warning, which would be wrong here. (Gymnasium
+    1.x gives the unwrapped env a spec with ``max_episode_steps=None``, so MEPaM can only compare its
+    limit with the registered 2,000, not with the value passed to ``gymnasium.make``.)"""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self._first = True
+
+    def reset(self, **kwargs):
+        if not self._first:
+            return self.env.reset(**kwargs)
+        self._first = False
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=r".*is registered with max_episode_steps=")
+            return self.env.reset(**kwargs)
+
+
+def make_env(env_id: str, **env_kwargs) -> gym.Env:
+    """``gymnasium.make(env_id, **env_kwargs)`` with the matching ``max_episode_steps`` (:func:`make_kwargs`);
+    when that is not the registered value, wrapped in :class:`MatchedTimeLimit` (no false warning)."""
+    os.environ.setdefault("MUJOCO_GL", "egl")  # before gym.make imports mujoco (through mepam_env.env)
+    kw = make_kwargs(env_id, env_kwargs)
+    env = gym.make(env_id, **kw)
+    if "max_episode_steps" not in env_kwargs and kw.get("max_episode_steps") != gym.spec(env_id).max_episode_steps:
+        env = MatchedTimeLimit(env)
+    return env
+
+
+class FixedEpisodes(gym.Wrapper):
+    """Each ``reset`` starts the next of a fixed list of ``(profile, seed)`` episodes (cycling), with
+    ``reset(seed=seed, options={"profile": profile})``, whatever seed the caller passes; :meth:`restart`
+    goes back to the first. Wrapped around an evaluation env, every evaluation sees the same episodes."""
+
+    def __init__(self, env: gym.Env, episodes) -> None:
+        super().__init__(env)
+        self.episodes = [(str(p), int(s)) for p, s in episodes]
+        if not self.episodes:
+            raise ValueError("FixedEpisodes needs at least one (profile, seed) episode")
+        self.index = 0
+
+    def restart(self) -> None:
+        self.index = 0
+
+    def reset(self, *, seed=None, options=None):
+        profile, s = self.episodes[self.index % len(self.episodes)]
+        self.index += 1
+        return self.env.reset(seed=s, options={**(options or {}), "profile": profile})
+
+
+def held_out_episodes(n: int, seed: int = 10_000, profiles=None) -> list[tuple[str, int]]:
+    """``n`` episodes ``(profiles[k % len(profiles)], seed + k)``; ``profiles`` default: the held-out set."""
+    if profiles is None:
+        from mepam_env.env import HELD_OUT_PROFILES  # MuJoCo: only when an eval env is built
+
+        profiles = HELD_OUT_PROFILES
+    profiles = list(profiles)
+    return [(profiles[k % len(profiles)], seed + k) for k in range(n)]
+
+
 def make_single_env(env_id: str, env_kwargs: dict, seed: int | None = None, monitor: bool = True,
                     slim_info: bool = False):
-    """One environment (module-level so SubprocVecEnv can pickle it under forkserver/spawn)."""
-    os.environ.setdefault("MUJOCO_GL", "egl")  # before gym.make imports mujoco (through mepam_env.env)
-    env = gym.make(env_id, **env_kwargs)
+    """One environment (module-level so SubprocVecEnv can pickle it under forkserver/spawn):
+    :func:`make_env`, then :class:`SlimInfo` (``slim_info``) and SB3's ``Monitor`` (``monitor``)."""
+    env = make_env(env_id, **env_kwargs)
     if slim_info:
         env = SlimInfo(env)
     if monitor:
@@ -89,10 +179,11 @@ def make_single_env(env_id: str, env_kwargs: dict, seed: int | None = None, moni
     return env
 
 
-def _thunk(env_id, env_kwargs, seed, slim_info=True):
+def _thunk(env_id, env_kwargs, seed, slim_info=True, episodes=None):
     if multiprocessing.parent_process() is not None:  # a SubprocVecEnv worker: leave Ctrl-C to the learner
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-    return make_single_env(env_id, env_kwargs, seed, slim_info=slim_info)
+    env = make_single_env(env_id, env_kwargs, seed, slim_info=slim_info)
+    return env if episodes is None else FixedEpisodes(env, episodes)
 
 
 def is_image_obs(space) -> bool:
@@ -122,17 +213,19 @@ def algo_gamma(cfg: RunConfig) -> float:
 
 
 def build_vec_env(cfg: RunConfig, env_kwargs: dict, n_envs: int, seed: int, vec_env: str | None = None,
-                  training: bool = True, vecnormalize_path: str | Path | None = None, slim_info: bool = True):
+                  training: bool = True, vecnormalize_path: str | Path | None = None, slim_info: bool = True,
+                  episodes=None):
     """``n_envs`` envs in a Dummy/SubprocVecEnv, VecNormalize (per ``cfg.normalize``, or loaded from
     ``vecnormalize_path``), and VecTransposeImage for image observations.
 
     ``training=False``: the statistics are frozen and rewards are not normalised (evaluation).
     ``slim_info``: only the scalar info entries of :data:`TRAIN_INFO_KEYS` (faster).
+    ``episodes``: ``(profile, seed)`` pairs: each env is wrapped in :class:`FixedEpisodes` (evaluation).
     """
     from stable_baselines3.common.vec_env import (DummyVecEnv, SubprocVecEnv, VecNormalize,  # SB3: note at the top
                                                   VecTransposeImage)
 
-    fns = [partial(_thunk, cfg.env_id, env_kwargs, seed + i, slim_info) for i in range(n_envs)]
+    fns = [partial(_thunk, cfg.env_id, env_kwargs, seed + i, slim_info, episodes) for i in range(n_envs)]
     kind = vec_env or cfg.vec_env
     if kind == "subproc" and n_envs > 1:
         venv = SubprocVecEnv(fns, start_method=cfg.start_method)
