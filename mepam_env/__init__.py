@@ -29,7 +29,7 @@ def _register() -> None:
 
     for env_id, kwargs in VERSIONS.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point="mepam_env.env:MEPaMHapticEnv",
+            gymnasium.register(id=env_id, entry_point="mepam_env.env:make_env",
                                max_episode_steps=MAX_EPISODE_STEPS, kwargs=dict(kwargs))
 
 

@@ -362,8 +362,6 @@ def test_render_modes_and_camera_through_the_wrapper_chain(monkeypatch):
 
     with pytest.raises(ValueError, match="display"):
         MEPaMHapticEnv(render_mode="human")
-    # gym.make: headless, "human" is not in metadata["render_modes"], so Gymnasium wraps the env in its
-    # HumanRendering (pygame) instead; either way an error is raised before the first step
-    with pytest.raises((ValueError, gym.error.DependencyNotInstalled)):
-        env = gym.make(ID, render_mode="human", render_size=SMALL, pose_source="oracle")
-        env.reset(seed=0)
+    # gym.make reaches the constructor (the entry point declares "human"), so the same one clear line
+    with pytest.raises(ValueError, match="needs a display"):
+        gym.make(ID, render_mode="human", render_size=SMALL, pose_source="oracle")

@@ -1,9 +1,27 @@
 """The Gymnasium environment MEPaM-Haptic-v0."""
 
 from .mepam_haptic import ACTION_MODES, MEPaMHapticEnv
+from .rendering import RENDER_MODES
 from .observations import OBS_MODES, PLUCKER_FIELDS, STATE_FIELDS
 from .rewards import RewardConfig
 from .task import HELD_OUT_PROFILES, TRAIN_PROFILES, USER_ARM
 
+
+
+def make_env(**kwargs) -> MEPaMHapticEnv:
+    """Gymnasium's entry point: ``MEPaMHapticEnv(**kwargs)``.
+
+    A function, not the class, so that ``gymnasium.make`` sees every render mode in
+    :attr:`make_env.metadata` (``"human"`` included) and passes ``render_mode="human"``
+    to the constructor, which then either opens a viewer or, headless, raises one clear
+    ``ValueError``; with the class (whose ``metadata`` lists ``"human"`` only where a display
+    exists, so that checkers run headless) Gymnasium would instead wrap a headless env in
+    its pygame ``HumanRendering``.
+    """
+    return MEPaMHapticEnv(**kwargs)
+
+
+make_env.metadata = {**MEPaMHapticEnv.metadata, "render_modes": list(RENDER_MODES)}
+
 __all__ = ["ACTION_MODES", "HELD_OUT_PROFILES", "MEPaMHapticEnv", "OBS_MODES", "PLUCKER_FIELDS", "RewardConfig",
-           "STATE_FIELDS", "TRAIN_PROFILES", "USER_ARM"]
+           "STATE_FIELDS", "TRAIN_PROFILES", "USER_ARM", "make_env"]
