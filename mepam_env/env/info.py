@@ -73,7 +73,7 @@ def termination_code(reasons: list[str]) -> int:
 def build_info(mode: str, truth, estimate, common: dict, terms: dict, task: str, profile: str,
                reasons: list[str]) -> dict:
     """The ``info`` dict of one step (see the module table); ``common`` holds the keys of both modes."""
-    info = dict(common)
+    info = common  # the caller's fresh dict
     info.update(terms or ZERO_TERMS)
     info["termination_code"] = termination_code(reasons)
     if mode == "full":

@@ -217,6 +217,7 @@ class MEPaMHapticEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": int(round(fps)) if abs(fps - round(fps)) < 1e-9 else fps}
         self.camera_name = camera_name
         self._renderer = Renderer(self.sim, render_mode, camera_name, self.render_every, self.render_size)
+        self._renders_on_step = render_mode in ("rgb_array_list", "human")
         if isinstance(reward, dict) and not set(reward) <= {f.name for f in fields(RewardConfig)}:
             raise ValueError(f"reward has unknown keys {sorted(set(reward) - {f.name for f in fields(RewardConfig)})}: "
                              f"valid are {[f.name for f in fields(RewardConfig)]}")
@@ -366,7 +367,8 @@ class MEPaMHapticEnv(gym.Env):
         self._t += self.dt
         self._steps += 1
         self._last_action[:] = a
-        self._renderer.on_step(self._steps)
+        if self._renders_on_step:
+            self._renderer.on_step(self._steps)
         diverged = phys.diverged()
         if diverged:  # report, and put the device back at a valid pose so nothing downstream sees NaN
             phys.clear_warnings()
@@ -428,7 +430,7 @@ class MEPaMHapticEnv(gym.Env):
             return np.clip(o, STATE_LOW, STATE_HIGH, out=o)
         o = self._obs_buf
         src = self.source
-        q, qd = self.physics.actuator_state()
+        q, qd = self.sim.physics.actuator_state_view()  # copied into o by the kernel
         fill_plucker_obs(o, src.plucker, q, qd, src.vertices, src.rotation, self._twist_hat, self._wrench_desired,
                          self._last_action, src.ok, src.age_s, PLUCKER_OFFSETS, PLUCKER_LOW, PLUCKER_HIGH)
         if self.obs_mode == "image":
@@ -445,8 +447,8 @@ class MEPaMHapticEnv(gym.Env):
             "estimation_error_m": ep, "estimation_error_rad": er, "estimate_ok": bool(src.ok),
             "wrench_desired": self._wrench_desired.copy(), "wrench_commanded": self._wrench_commanded.copy(),
             "wrench_ideal": np.asarray(ideal, dtype=np.float64), "wrench_felt": felt,
-            "torques": np.zeros(6) if out is None else out.tau_nm.copy(),
-            "saturation": 0.0 if out is None else self.controller.n_saturated / 6.0,
+            "torques": out.tau_nm.copy() if out is not None else np.zeros(6),
+            "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
             "task_id": self._task_id, "profile_id": self._profile_id,
         }

@@ -92,6 +92,8 @@ class Scenario:
         self._q0 = np.array(q0, dtype=np.float64)
         self._paper_b = np.array(start_vertices, dtype=np.float64)
         self._anchor_offset = physics.hand_anchor_position() - start_vertices.mean(axis=0)  # hand centre vs platform centroid
+        self._replays = bool(getattr(self.profile, "replays_actuator_trajectory", False))
+        self._anchor_velocity = getattr(self.profile, "anchor_velocity_m_s", None)
         self._g = self.params.geometry_vector()
         self._b = np.empty((3, 3))
         self._rot = np.empty((3, 3))
@@ -101,7 +103,7 @@ class Scenario:
         """Set the user's wrench and anchor on the simulated hand for time ``t_s``."""
         cmd = self.profile.command(t_s)
         sim.set_hand_wrench(cmd.force_n, cmd.moment_nm)
-        if getattr(self.profile, "replays_actuator_trajectory", False):
+        if self._replays:
             dq, qd = self.profile.actuator_trajectory(t_s)
             q = self._q0 + dq
             if KK.forward_near(q, self._g, self._paper_b, True, self._b, self._rot) > 0:
@@ -112,7 +114,7 @@ class Scenario:
                 v = tw[:3] + np.cross(tw[3:], c - self._b[0])
                 sim.set_hand_anchor(c + self._rot @ (self._rot.T @ self._anchor_offset), self._rot, v, tw[3:])
         elif cmd.anchor_m is not None:
-            vel = getattr(self.profile, "anchor_velocity_m_s", None)
+            vel = self._anchor_velocity
             sim.set_hand_anchor(np.asarray(cmd.anchor_m) + self._anchor_offset, None,
                                 None if vel is None else vel(t_s))
 

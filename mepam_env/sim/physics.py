@@ -179,7 +179,12 @@ class Physics:
     # ---- numerical health ----------------------------------------------------------
     def diverged(self) -> bool:
         """True when MuJoCo flagged a bad qpos, qvel or qacc since the last :meth:`clear_warnings`
-        (MuJoCo then resets the state itself, so nothing non-finite reaches the caller)."""
+        (MuJoCo then resets the state itself, so nothing non-finite reaches the caller).
+
+        Fast path for the control loop: MuJoCo's reset sets ``time`` to 0, so while ``time > 0``
+        (every step after the first) the warning counters are not read."""
+        if self.data.time > 0.0:
+            return False
         a, b, c = self._bad
         return a.number + b.number + c.number > 0
 
