@@ -33,7 +33,7 @@ from ..params import MEPaMParams
 from ..pose import Pose
 from ..vision._cylinder_kernels import axes_plucker
 from ..vision.camera import PinholeCamera
-from ..vision.closed_form import LineEstimator
+from ..vision.closed_form import LineEstimator, line_sigma_for_noise
 from ..vision.extraction import extract_leg_lines
 from ..vision.noise import EdgeLineModel, parse_noise
 from ..vision.so3 import exp_rotation
@@ -190,6 +190,7 @@ class VisionPose(CameraPose):
         super().__init__(params, camera, rate_hz, latency_s)
         self.noise = noise
         self.line_model = EdgeLineModel(camera, params, noise)
+        self.estimator = LineEstimator(camera, params, line_sigma_for_noise(noise))  # gate at the model's sigma
 
     def measure(self, truth, sim):
         if not self.line_model.observe(truth, self.rng):  # camera inside a cylinder: nothing seen

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,10 +18,14 @@ class PoseEstimate:
         pose: estimated Pose (None when ``ok`` is False).
         points: (3, 3) estimated A_i in F0, m (None when the lines were unusable).
         plucker: (3, 7) per leg ``(u, h_hat, h)`` of the axis in the camera frame.
-        ok: False on degenerate or parallel lines, or when no assembly mode is valid.
-        reason: "ok" or why the estimate failed.
+        ok: True only when the estimate is consistent with its lines: False on degenerate or
+            parallel lines, when no assembly mode is valid, when the chosen mode has the platform
+            normal down, or when the edges reprojected from the estimate miss the measured lines
+            (the chi-square gate of ``LineEstimator``).
+        reason: "ok" or why the estimate failed (e.g. "inconsistent lines: chi2 = X > Y ...").
         n_modes: number of valid assembly modes found for the points.
         mode: "nearest" (chosen nearest ``near``) or "working" (working mode).
+        chi2, chi2_threshold: the integrity test's statistic and threshold (NaN when not tested).
     """
 
     pose: Pose | None
@@ -30,6 +35,8 @@ class PoseEstimate:
     reason: str
     n_modes: int
     mode: str
+    chi2: float = math.nan
+    chi2_threshold: float = math.nan
 
 
 @dataclass(frozen=True, eq=False)
