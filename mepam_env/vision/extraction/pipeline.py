@@ -35,6 +35,7 @@ from ...pose import Pose
 from . import cap_fit as CF
 from . import edge_fit as EF
 from . import leg_detection as LD
+from .integrity import check_extraction
 from ..camera import DEFAULT_CAMERA, PinholeCamera
 from ..cylinder import exact_edge_lines
 
@@ -240,6 +241,9 @@ def extract_leg_lines(
             if refined is not None:
                 lines[i], caps[i] = refined, n_cap
     ok = bool(found.all())
+    if ok:  # the bands must have the geometry of the legs (flips, mirrors, painted frames: extraction.integrity)
+        ok, why = check_extraction(lines, segs, cam, p)
+        reasons.append(why)
     return LineExtraction(lines, res, npts, segs, found, from_prior, caps, ok, "ok" if ok else "; ".join(reasons))
 
 
