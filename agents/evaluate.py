@@ -37,6 +37,7 @@ from mepam_env.env import HELD_OUT_PROFILES  # noqa: E402
 
 from .baselines import BASELINES  # noqa: E402
 from .config import ConfigError, load_config, parse_override, validate_env_kwargs  # noqa: E402
+from .cli import USER_ERRORS, check_env_kwargs, fail  # noqa: E402
 from .metrics import METRIC_KEYS, EpisodeResult, NormalizedAgent, run_episode, run_episodes, summarize  # noqa: E402
 from .runs import load_run, make_single_env  # noqa: E402
 
@@ -272,9 +273,15 @@ def main(argv=None) -> int:
         noise = parse_override(f"noise={args.noise}")[1] if args.noise is not None else None
         specs = ([AgentSpec(r, None, args.model) for r in args.run_dir] if args.run_dir
                  else [AgentSpec(None, args.baseline, args.model, args.config)])
-    except (ConfigError, FileNotFoundError, ValueError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        if args.episodes < 1:
+            raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+        if not args.episode_length_s > 0:
+            raise ValueError(f"--episode-length-s must be > 0, got {args.episode_length_s}")
+        for spec in specs:  # build each env once (its checks name the argument), before any episode
+            check_env_kwargs({**spec.env_kwargs, **extra, "pose_source": args.pose_source,
+                              **({"noise": noise} if noise is not None else {})}, spec.env_id)
+    except (ConfigError, *USER_ERRORS) as e:
+        return fail(e)
     common = dict(profiles=args.profile, episodes=args.episodes, seed=args.seed, pose_source=args.pose_source,
                   noise=noise, episode_length_s=args.episode_length_s, env_kwargs=extra)
     per_run, cmp_by_run, cmp_cache, out_json = {}, {}, {}, []

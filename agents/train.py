@@ -26,6 +26,7 @@ import yaml  # noqa: E402
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback  # noqa: E402
 
 from .config import ConfigError, RunConfig, apply_overrides, dump_config, load_raw, parse_config  # noqa: E402
+from .cli import USER_ERRORS, check_env_kwargs, check_hyperparams, existing_run_dir, fail, staged_dir
 from .runs import (BEST_VECNORM_FILE, COMMAND_FILE, CONFIG_FILE, MODEL_FILE, VECNORM_FILE,  # noqa: E402
                    build_vec_env, default_run_dir, write_summary)
 
@@ -60,16 +61,22 @@ def _callbacks(cfg: RunConfig, run_dir: Path, eval_env):
 
 
 def train(cfg: RunConfig, run_dir: str | Path | None = None, command: str | None = None,
-          runs_root: str | Path = "runs") -> Path:
+          runs_root: str | Path = "runs", overwrite: bool = False) -> Path:
     """Train per ``cfg`` into ``run_dir`` (created; default :func:`agents.runs.default_run_dir`).
 
     Returns the run directory. KeyboardInterrupt stops training early; the model and the
     VecNormalize statistics are saved either way (``summary.yaml`` says ``interrupted: true``).
     """
-    run_dir = Path(run_dir) if run_dir is not None else default_run_dir(cfg, runs_root)
-    if run_dir.exists() and any(run_dir.iterdir()):
-        raise FileExistsError(f"run directory {run_dir} exists and is not empty")
-    run_dir.mkdir(parents=True, exist_ok=True)
+    final_dir = Path(run_dir) if run_dir is not None else default_run_dir(cfg, runs_root)
+    if not overwrite and final_dir.exists() and any(final_dir.iterdir()):
+        raise FileExistsError(f"run directory {final_dir} exists and is not empty")
+    with staged_dir(final_dir, overwrite) as tmp:  # no half-written run: renamed at the end
+        _train_into(cfg, tmp, command)
+    print(f"run directory: {final_dir}")
+    return final_dir
+
+
+def _train_into(cfg: RunConfig, run_dir: Path, command: str | None) -> None:
     dump_config(cfg, run_dir / CONFIG_FILE)
     cmd = command if command is not None else " ".join(shlex.quote(a) for a in [sys.executable, "-m", "agents.train",
                                                                                  *sys.argv[1:]])
@@ -104,8 +111,7 @@ def train(cfg: RunConfig, run_dir: str | Path | None = None, command: str | None
         env.close()
         if eval_env is not None:
             eval_env.close()
-    print(f"run directory: {run_dir}  ({model.num_timesteps} timesteps in {wall:.0f} s)")
-    return run_dir
+    print(f"{model.num_timesteps} timesteps in {wall:.0f} s")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -119,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", "-o", help="run directory (default: <runs-root>/<name>_<algo>_seed<S>_<timestamp>)")
     p.add_argument("--runs-root", default="runs", help="parent of default run directories (default: runs)")
     p.add_argument("--print-config", action="store_true", help="print the resolved config and exit")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing run directory")
     return p
 
 
@@ -132,16 +139,21 @@ def config_from_args(args) -> RunConfig:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    try:
+    try:  # every user error: one line on stderr, exit 2, before anything is created (agents.cli)
         cfg = config_from_args(args)
-    except (ConfigError, FileNotFoundError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    if args.print_config:
-        print(yaml.safe_dump(cfg.to_dict(), sort_keys=False, default_flow_style=None), end="")
-        return 0
+        check_hyperparams(cfg.hyperparams)
+        if args.print_config:
+            print(yaml.safe_dump(cfg.to_dict(), sort_keys=False, default_flow_style=None), end="")
+            return 0
+        if args.out is not None:
+            refusal = existing_run_dir(Path(args.out), args.overwrite)
+            if refusal:
+                return fail(refusal)
+        check_env_kwargs(cfg.env_kwargs, cfg.env_id)
+    except (ConfigError, *USER_ERRORS) as e:
+        return fail(e)
     _interrupt_on_signals()
-    train(cfg, args.out, runs_root=args.runs_root)
+    train(cfg, args.out, runs_root=args.runs_root, overwrite=args.overwrite)
     return 0
 
 
