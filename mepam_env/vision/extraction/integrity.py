@@ -52,10 +52,11 @@ EXTENT_SLACK = 0.15
 """Relative slack on the modelled leg extent and on the A_i distances."""
 EXTENT_MIN_PX = 6.0
 """Smallest absolute slack (px) on the leg extent (rounded ends, anti-aliasing)."""
-MIN_COVER = 0.3
+MIN_COVER = 0.1
 """Smallest fraction of the modelled visible edge length (the link ``A_i .. A_i + L y_i`` inside the
 image) the extracted segment must cover. The part past B_i is hidden by the platform, so clean
-frames cover 0.5-0.6 of it at the extremes of the workspace (renders at 640 x 480)."""
+frames cover 0.5-0.6 of it at the extremes of the workspace (renders at 640 x 480), a tilted camera
+0.16 (test_extraction::test_tilted_camera_finite_vanishing_points)."""
 
 
 def _axis_point(pair: np.ndarray, i: int, camera: PinholeCamera, params: MEPaMParams):
