@@ -49,6 +49,15 @@ def check_hyperparams(hp) -> None:
             continue
         ok, text = _RANGES[key]
         v = value
+        if key == "ent_coef" and isinstance(v, str) and v.startswith("auto"):  # SAC: "auto" or "auto_<init>"
+            if v == "auto":
+                continue
+            v = v[5:]
+            try:
+                v = float(v)
+            except ValueError:
+                raise ValueError(f"hyperparams.ent_coef must be 'auto', 'auto_<x>' or a number >= 0, "
+                                 f"got {value!r}") from None
         if isinstance(v, str) and v.startswith("lin_"):
             try:
                 v = float(v[4:])
@@ -70,7 +79,9 @@ def check_env_kwargs(env_kwargs: dict, env_id: str = "MEPaM-Haptic-v0") -> None:
 
     import mepam_env  # noqa: F401  (registers the env)
 
-    env = gym.make(env_id, **dict(env_kwargs or {}))
+    from .runs import make_env
+
+    env = make_env(env_id, **dict(env_kwargs or {}))
     env.close()
 
 

@@ -25,7 +25,6 @@ import multiprocessing
 import os
 import pickle
 import signal
-import warnings
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -102,34 +101,11 @@ def make_kwargs(env_id: str, env_kwargs: dict) -> dict:
     return kw
 
 
-class MatchedTimeLimit(gym.Wrapper):
-    """Marks an env made with a ``max_episode_steps`` equal to its own limit: its first ``reset`` drops the
-    env's "differs from the registered max_episode_steps" warning, which would be wrong here. (Gymnasium
-    1.x gives the unwrapped env a spec with ``max_episode_steps=None``, so MEPaM can only compare its
-    limit with the registered 2,000, not with the value passed to ``gymnasium.make``.)"""
-
-    def __init__(self, env: gym.Env) -> None:
-        super().__init__(env)
-        self._first = True
-
-    def reset(self, **kwargs):
-        if not self._first:
-            return self.env.reset(**kwargs)
-        self._first = False
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", message=r".*is registered with max_episode_steps=")
-            return self.env.reset(**kwargs)
-
-
 def make_env(env_id: str, **env_kwargs) -> gym.Env:
-    """``gymnasium.make(env_id, **env_kwargs)`` with the matching ``max_episode_steps`` (:func:`make_kwargs`);
-    when that is not the registered value, wrapped in :class:`MatchedTimeLimit` (no false warning)."""
+    """``gymnasium.make(env_id, **env_kwargs)`` with the matching ``max_episode_steps`` (:func:`make_kwargs`)."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # before gym.make imports mujoco (through mepam_env.env)
     kw = make_kwargs(env_id, env_kwargs)
-    env = gym.make(env_id, **kw)
-    if "max_episode_steps" not in env_kwargs and kw.get("max_episode_steps") != gym.spec(env_id).max_episode_steps:
-        env = MatchedTimeLimit(env)
-    return env
+    return gym.make(env_id, **kw)
 
 
 class FixedEpisodes(gym.Wrapper):

@@ -60,12 +60,28 @@ def test_agents_envs_pass_matching_max_episode_steps():
         env.close()
     assert n == 30 and trunc
     assert _limit_warnings(caught) == []
-    # without it, the env says so at the first reset (the warning CI would show)
+    # a shorter episode without max_episode_steps: the env's own limit ends it, nothing to say
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         env = gym.make(ID, episode_length_s=0.03, pose_source="oracle")
         env.reset(seed=0)
+        for _ in range(30):
+            *_, trunc, _ = env.step(np.zeros(6, np.float32))
+        env.reset(seed=1)
         env.close()
+    assert trunc and _limit_warnings(caught) == []
+    # a longer one without it: the registered TimeLimit (2,000 steps) cuts it, and the env says so once
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env = gym.make(ID, episode_length_s=2.5, pose_source="oracle", reset_noise_m=0.0, profile="constant")
+        env.reset(seed=0)
+        n, done = 0, False
+        while not done:
+            _, _, term, trunc, _ = env.step(np.zeros(6, np.float32))
+            n, done = n + 1, term or trunc
+        env.reset(seed=1)
+        env.close()
+    assert n == 2000 and trunc and not term
     assert len(_limit_warnings(caught)) == 1
 
 

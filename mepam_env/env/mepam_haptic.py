@@ -113,9 +113,10 @@ class MEPaMHapticEnv(gym.Env):
     rate), so ``env.spec.max_episode_steps`` and ``TimeAwareObservation`` work.
     Precedence: the shorter of the two limits ends the episode; a value given to
     ``gymnasium.make(..., max_episode_steps=N)`` overrides the registered one.
-    With a non-default ``episode_length_s`` or ``control_hz``, pass the matching
-    ``max_episode_steps`` to ``make``; the env warns once at its first reset
-    when its own limit differs from the registered one.
+    With a longer ``episode_length_s`` (or a higher ``control_hz``), pass the
+    matching ``max_episode_steps`` to ``make`` (``mepam_env.max_episode_steps``);
+    otherwise the registered limit ends the episode first and the env warns once
+    (at the next reset) that it did.
 
     ## Arguments
 
@@ -240,6 +241,7 @@ class MEPaMHapticEnv(gym.Env):
         self.observation_space = observation_space(obs_mode, self.image_size)
         self.max_steps = int(round(episode_length_s / self.dt))
         self._warned_limit = False
+        self._episode_over = False
         self._cfg = dict(reset_noise_m=reset_noise_m, reset_noise_rad=reset_noise_rad,
                          workspace_radius_m=workspace_radius_m, max_tilt_rad=max_tilt_rad,
                          max_condition=max_condition, condition_check_steps=int(condition_check_steps),
@@ -293,7 +295,8 @@ class MEPaMHapticEnv(gym.Env):
         and invalid values raise ``ValueError``."""
         super().reset(seed=seed)
         opts = parse_reset_options(options, self.params)
-        self._sync_time_limit()
+        self._check_time_limit()
+        self._episode_over = False
         rng = self.np_random
         c = self._cfg
         home = home_pose(self.params)
@@ -321,22 +324,22 @@ class MEPaMHapticEnv(gym.Env):
         obs = self._observation(truth)
         return obs, self._info(truth, self.physics.felt_wrench(), np.zeros(6), None, {}, [], 0, False)
 
-    def _sync_time_limit(self) -> None:
-        """Say once when the env's own limit differs from the registered ``TimeLimit`` (the docstring's
-        "Episode End" gives the precedence): the unwrapped env cannot see the wrapper's value."""
-        if self._warned_limit or self.spec is None:
+    def _check_time_limit(self) -> None:
+        """Say once when the registered ``TimeLimit`` cut the episode that just ended before the env's
+        own limit: the unwrapped env cannot see the wrapper, but it sees a reset come exactly at the
+        registered step count of an episode it had not ended (the docstring's "Episode End")."""
+        if self._warned_limit or self.spec is None or self._episode_over or self._steps == 0:
             return
-        self._warned_limit = True
         try:
             registered = gym.spec(self.spec.id).max_episode_steps
         except gym.error.Error:
             return
-        if registered is not None and registered != self.max_steps:
+        if registered is not None and self._steps == registered < self.max_steps:
+            self._warned_limit = True
             gym.logger.warn(
-                f"episode_length_s * control_hz = {self.max_steps} steps but {self.spec.id} is registered with "
-                f"max_episode_steps={registered}: the shorter of the two ends the episode. Pass "
-                f"max_episode_steps={self.max_steps} to gymnasium.make (if you have not) so that the TimeLimit "
-                f"and env.spec agree.")
+                f"the registered TimeLimit (max_episode_steps={registered}) ended the episode before "
+                f"episode_length_s * control_hz = {self.max_steps} steps: pass max_episode_steps={self.max_steps} "
+                f"to gymnasium.make (mepam_env.max_episode_steps(episode_length_s, control_hz)) for the full episode")
 
     def step(self, action):
         a = self._action
@@ -385,6 +388,7 @@ class MEPaMHapticEnv(gym.Env):
         reasons = self._termination(truth, diverged, flags)
         terminated = bool(reasons)
         truncated = (not terminated) and self._steps >= self.max_steps
+        self._episode_over = terminated or truncated
         obs = self._observation(truth)
         info = self._info(truth, self._felt.copy(), ideal, out, terms, reasons, n_clipped, diverged, ep, er)
         return obs, terms["reward"], terminated, truncated, info
