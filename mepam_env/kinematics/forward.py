@@ -19,9 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import DeviceGeometry
 from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose
 from . import _kernels as K
+from .device import device_forward_kinematics
 from .errors import NoAssemblyModeError
 from .inverse import leg_points
 from .home import home_vertices
@@ -93,6 +95,8 @@ def forward_kinematics(q, params: MEPaMParams | None = None, near: Pose | None =
         NoAssemblyModeError (a ValueError) when no valid assembly mode exists.
     """
     p = params or DEFAULT_PARAMS
+    if isinstance(p, DeviceGeometry):
+        return device_forward_kinematics(q, p, near)
     modes = assembly_modes(leg_points(q, p), p, near)
     if len(modes) == 0 or (near is None and modes.normal_z[0] <= 0.0):
         raise NoAssemblyModeError(f"no valid assembly mode for q = {np.asarray(q)!r}")

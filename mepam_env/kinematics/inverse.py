@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry import DeviceGeometry
 from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose
 from . import _kernels as K
+from .device import device_inverse_kinematics, device_leg_points
 from .errors import UnreachablePoseError
 
 
@@ -26,6 +28,8 @@ def inverse_kinematics(pose: Pose, params: MEPaMParams | None = None) -> np.ndar
             forward kinematics never returns).
     """
     p = params or DEFAULT_PARAMS
+    if isinstance(p, DeviceGeometry):
+        return device_inverse_kinematics(pose, p)
     if not isinstance(pose, Pose):
         raise TypeError(f"pose must be a Pose, got {type(pose).__name__}")
     if not pose.rotation[2, 2] > 0.0:
@@ -50,6 +54,8 @@ def sliding_lengths(pose: Pose, params: MEPaMParams | None = None) -> np.ndarray
 def leg_points(q, params: MEPaMParams | None = None) -> np.ndarray:
     """The points A_i (rows, F0, m): ends of lever arms B, on the link axes, from ``q`` (6,)."""
     p = params or DEFAULT_PARAMS
+    if isinstance(p, DeviceGeometry):
+        return device_leg_points(q, p)
     qa = np.asarray(q, dtype=np.float64).reshape(-1)
     if qa.shape != (6,) or not np.all(np.isfinite(qa)):
         raise ValueError(f"q must be 6 finite actuator angles in rad, got {q!r}")

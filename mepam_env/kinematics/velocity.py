@@ -20,9 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import DeviceGeometry
 from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose
 from . import _kernels as K
+from .device import device_jacobians, device_leg_points
 from .errors import SingularityError
 from .forward import forward_kinematics
 
@@ -61,8 +63,11 @@ poses computed in float32 or read from the simulation (1e-7 m) and none for a wr
 
 def _check_pose_of_q(qa: np.ndarray, pose: Pose, p: MEPaMParams) -> None:
     """ValueError unless each vertex B_i of ``pose`` lies on leg i's link axis at ``q``."""
-    a = np.empty((3, 3))
-    K.leg_points(qa, p.geometry_vector(), a)
+    if isinstance(p, DeviceGeometry):
+        a = device_leg_points(qa, p)
+    else:
+        a = np.empty((3, 3))
+        K.leg_points(qa, p.geometry_vector(), a)
     _, x_axes, _, z_axes = p.leg_frames()
     d = pose.vertices(p) - a
     off = np.sqrt(np.einsum("ij,ij->i", d, x_axes) ** 2 + np.einsum("ij,ij->i", d, z_axes) ** 2)
@@ -84,9 +89,12 @@ def jacobian_matrices(q, pose: Pose | None = None, params: MEPaMParams | None = 
         raise TypeError(f"pose must be a Pose or None, got {type(pose).__name__}")
     elif check_pose:
         _check_pose_of_q(qa, pose, p)
-    js = np.empty((6, 6))
-    jp = np.empty((6, 6))
-    K.jacobians(qa, pose.vertices(p), p.geometry_vector(), js, jp)
+    if isinstance(p, DeviceGeometry):
+        js, jp = device_jacobians(qa, pose, p)
+    else:
+        js = np.empty((6, 6))
+        jp = np.empty((6, 6))
+        K.jacobians(qa, pose.vertices(p), p.geometry_vector(), js, jp)
     cs, cp = float(np.linalg.cond(js)), float(np.linalg.cond(jp))
     ok = bool(np.isfinite(cs) and np.isfinite(cp) and cs < MAX_CONDITION and cp < MAX_CONDITION)
     j = np.linalg.solve(jp, js) if ok else np.zeros((6, 6))
