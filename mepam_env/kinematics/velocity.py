@@ -23,6 +23,7 @@ import numpy as np
 from ..geometry import DeviceGeometry
 from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose
+from . import _device_kernels as DK
 from . import _kernels as K
 from .device import device_jacobians, device_leg_points
 from .errors import SingularityError
@@ -130,5 +131,8 @@ def torques_from_wrench(q, pose: Pose, wrench, params: MEPaMParams | None = None
     """
     p = params or DEFAULT_PARAMS
     j = np.empty((6, 6))
-    status = K.full_jacobian(_q(q), pose.vertices(p), p.geometry_vector(), j)
+    if isinstance(p, DeviceGeometry):
+        status = DK.full_jacobian(_q(q), pose.vertices(p), p.packed(), j)
+    else:
+        status = K.full_jacobian(_q(q), pose.vertices(p), p.geometry_vector(), j)
     return j.T @ np.asarray(wrench, dtype=np.float64), status == K.OK

@@ -87,7 +87,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ..geometry import DeviceGeometry
 from ..kinematics.home import home_pose
+from .. import validation as _v
 from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose
 from ..vision.camera import PinholeCamera
@@ -209,8 +211,10 @@ def leg_rotation(params: MEPaMParams, i: int) -> np.ndarray:
     return np.column_stack([x[i - 1], y[i - 1], z[i - 1]])
 
 
-def pivot_point(params: MEPaMParams, i: int) -> np.ndarray:
+def pivot_point(params: MEPaMParams | DeviceGeometry, i: int) -> np.ndarray:
     """Arm-A pivot of leg ``i`` in F0: ``O_i + w_x x_i + w_z z_i`` (m)."""
+    if isinstance(params, DeviceGeometry):
+        return params.legs[i - 1].pivot()
     o, x, _, z = params.leg_frames()
     return o[i - 1] + params.pivot_x_m * x[i - 1] + params.pivot_z_m * z[i - 1]
 
@@ -247,13 +251,14 @@ def leg_mesh_radius(params: MEPaMParams, facets: int) -> float:
     return 2.0 * params.leg_radius_m / (1.0 + math.cos(math.pi / facets))
 
 
-def leg_mesh_vertices(params: MEPaMParams, facets: int) -> np.ndarray:
+def leg_mesh_vertices(params: MEPaMParams, facets: int, leg=None) -> np.ndarray:
     """(2N, 3) vertices of the cylindrical link in its frame: an N-gon prism of axis +y
-    from 0 to ``link_length_m`` (the compiler takes the convex hull)."""
+    from 0 to ``link_length_m`` (the compiler takes the convex hull); ``leg`` (a
+    LegGeometry) overrides the radius and length."""
     a = 2.0 * math.pi * np.arange(facets) / facets
-    rv = leg_mesh_radius(params, facets)
+    rv = leg_mesh_radius(params if leg is None else leg, facets)
     ring = np.column_stack([rv * np.cos(a), np.zeros(facets), rv * np.sin(a)])
-    top = ring + np.array([0.0, params.link_length_m, 0.0])
+    top = ring + np.array([0.0, params.link_length_m if leg is None else leg.link_length_m, 0.0])
     return np.vstack([ring, top])
 
 
@@ -308,8 +313,16 @@ def build_spec(
     camera: PinholeCamera | None = None,
     hand: HandParams | None = None,
     options: SimOptions | None = None,
+    geometry: DeviceGeometry | None = None,
+    frictionloss_nm: float = 0.0,
 ) -> mujoco.MjSpec:
     """The MEPaM as an editable ``mujoco.MjSpec`` (see the module docstring).
+
+    ``geometry`` (a per-leg :class:`~mepam_env.geometry.DeviceGeometry`, e.g. a true device's)
+    replaces the kinematic geometry of ``params`` in the bodies (pivots, leg frames, arm
+    lengths, links, platform vertices; one link mesh per leg); masses and inertias stay those
+    of ``params``. ``frictionloss_nm`` is the Coulomb friction of each actuated hinge (arm A,
+    sun pulley), N m.
 
     Args:
         params: device parameters (default: the paper's).
@@ -339,15 +352,26 @@ def build_spec(
     wb.lights[-1].castshadow = False
     wb.lights[-1].type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
 
-    leg_mesh = s.add_mesh(name="leg_cylinder")
-    leg_mesh.uservert = leg_mesh_vertices(p, o.leg_facets).reshape(-1)
+    if geometry is None:
+        leg_mesh = s.add_mesh(name="leg_cylinder")
+        leg_mesh.uservert = leg_mesh_vertices(p, o.leg_facets).reshape(-1)
+    else:
+        for i in LEGS:
+            leg_mesh = s.add_mesh(name=f"leg{i}_cylinder")
+            leg_mesh.uservert = leg_mesh_vertices(p, o.leg_facets, geometry.legs[i - 1]).reshape(-1)
+    kin = p if geometry is None else geometry
     platform = None
     for i in LEGS:
-        tip = _add_leg(s, p, o, i)
+        tip = _add_leg(s, p, o, i, geometry)
         if i == 1:
-            platform = _add_platform(s, p, o, tip)
+            platform = _add_platform(s, p, o, tip, kin)
     assert platform is not None
-    _add_hand(s, p, h, o, platform)
+    _add_hand(s, p, h, o, platform, kin)
+    if frictionloss_nm:
+        f = _v.nonneg("build_spec", "frictionloss_nm", frictionloss_nm, "N m")
+        for i in LEGS:
+            for jn in (f"leg{i}_arm_a", f"leg{i}_sun"):
+                s.joint(jn).frictionloss = f
     for i in (2, 3):
         eq = s.add_equality(name=f"leg{i}_close", type=mujoco.mjtEq.mjEQ_WELD)
         eq.objtype = mujoco.mjtObj.mjOBJ_SITE
@@ -370,9 +394,11 @@ def build_model(
     camera: PinholeCamera | None = None,
     hand: HandParams | None = None,
     options: SimOptions | None = None,
+    geometry: DeviceGeometry | None = None,
+    frictionloss_nm: float = 0.0,
 ) -> mujoco.MjModel:
     """Compiled ``mujoco.MjModel`` of the MEPaM (:func:`build_spec` then ``compile``)."""
-    return build_spec(params, camera, hand, options).compile()
+    return build_spec(params, camera, hand, options, geometry, frictionloss_nm).compile()
 
 
 def _set_options(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions) -> None:
@@ -426,12 +452,18 @@ def _add_materials(s: mujoco.MjSpec) -> None:
     mat("marker", (1.0, 1.0, 1.0, 1.0), emission=1.0, specular=0.0, shininess=0.0)
 
 
-def _add_leg(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, i: int):
-    """One leg's chain up to the universal joint's cross; returns the cross body."""
-    rot = leg_rotation(p, i)
+def _add_leg(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, i: int, geometry: DeviceGeometry | None = None):
+    """One leg's chain up to the universal joint's cross (geometry from ``geometry`` when given);
+    returns the cross body."""
+    kin = p if geometry is None else geometry
+    rot = leg_rotation(kin, i)
     quat = mat2quat(rot)
-    pivot = pivot_point(p, i)
-    d1, d2, R, L = p.arm_a_length_m, p.arm_b_length_m, p.leg_radius_m, p.link_length_m
+    pivot = pivot_point(kin, i)
+    if geometry is None:
+        d1, d2, R, L = p.arm_a_length_m, p.arm_b_length_m, p.leg_radius_m, p.link_length_m
+    else:
+        lg = geometry.legs[i - 1]
+        d1, d2, R, L = lg.arm_a_length_m, lg.arm_b_length_m, lg.leg_radius_m, lg.link_length_m
     wb = s.worldbody
     cyl = mujoco.mjtGeom.mjGEOM_CYLINDER
     box = mujoco.mjtGeom.mjGEOM_BOX
@@ -470,7 +502,8 @@ def _add_leg(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, i: int):
     _set_inertial(link, p.link_mass_kg, (0, 0.5 * L, 0),
                   [p.link_mass_kg * (3 * (ro**2 + ri**2) + L**2) / 12.0, 0.5 * p.link_mass_kg * (ro**2 + ri**2),
                    p.link_mass_kg * (3 * (ro**2 + ri**2) + L**2) / 12.0])
-    g = link.add_geom(name=f"leg{i}_cylinder", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="leg_cylinder")
+    g = link.add_geom(name=f"leg{i}_cylinder", type=mujoco.mjtGeom.mjGEOM_MESH,
+                      meshname="leg_cylinder" if geometry is None else f"leg{i}_cylinder")
     g.material, g.contype, g.conaffinity, g.mass = "leg", 0, 0, 0.0
     s.add_tendon(name=f"leg{i}_belt")
     ten = s.tendons[-1]
@@ -507,9 +540,9 @@ def _add_leg(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, i: int):
           quat=mat2quat(np.array([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])))  # along x
     if i == 1:
         return cross
-    uend = cross.add_body(name=f"leg{i}_uend", pos=[0, 0, 0], quat=mat2quat(ujoint_offset(p, i)))
+    uend = cross.add_body(name=f"leg{i}_uend", pos=[0, 0, 0], quat=mat2quat(ujoint_offset(kin, i)))
     _set_inertial(uend, mu, (0, 0, 0), [0.4 * mu * ru**2] * 3)
-    _hinge(uend, f"leg{i}_u2", ujoint_offset(p, i).T @ np.array([0.0, 0.0, 1.0]), o.passive_damping_nms,
+    _hinge(uend, f"leg{i}_u2", ujoint_offset(kin, i).T @ np.array([0.0, 0.0, 1.0]), o.passive_damping_nms,
            limit=p.universal_limit_rad, solref=o.limit_solref)
     _geom(uend, f"leg{i}_uend", mujoco.mjtGeom.mjGEOM_SPHERE, [ru], "ujoint")
     uend.add_site(name=f"leg{i}_B", pos=np.zeros(3))
@@ -523,21 +556,23 @@ def _platform_mesh_vertices(p: MEPaMParams, thickness: float) -> np.ndarray:
     return np.vstack([bot, top])
 
 
-def _add_platform(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, cross):
-    """Platform = the universal joint's outer body of leg 1 (frame F4, origin B_1)."""
-    off = ujoint_offset(p, 1)
+def _add_platform(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, cross, kin=None):
+    """Platform = the universal joint's outer body of leg 1 (frame F4, origin B_1); vertices from
+    ``kin`` (MEPaMParams or DeviceGeometry, default ``p``)."""
+    kin = p if kin is None else kin
+    off = ujoint_offset(kin, 1)
     plat = cross.add_body(name="platform", pos=[0, 0, 0], quat=mat2quat(off))
     d3, m = p.platform_side_m, p.platform_mass_kg
-    c = p.centroid_local()
+    c = kin.centroid_local()
     _set_inertial(plat, m, c, [m * d3 * d3 / 24.0, m * d3 * d3 / 24.0, m * d3 * d3 / 12.0])
     _hinge(plat, "leg1_u2", off.T @ np.array([0.0, 0.0, 1.0]), o.passive_damping_nms,
            limit=p.universal_limit_rad, solref=o.limit_solref)
     thickness = 0.006
     mesh = s.add_mesh(name="platform_plate")
-    mesh.uservert = _platform_mesh_vertices(p, thickness).reshape(-1)
+    mesh.uservert = _platform_mesh_vertices(kin, thickness).reshape(-1)
     g = plat.add_geom(name="platform_plate", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="platform_plate")
     g.material, g.contype, g.conaffinity, g.mass = "platform", 0, 0, 0.0
-    for k, bk in enumerate(p.platform_vertices_local(), start=1):
+    for k, bk in enumerate(kin.platform_vertices_local(), start=1):
         plat.add_site(name=f"platform_B{k}", pos=np.asarray(bk, dtype=float))
         if k > 1:
             _geom(plat, f"platform_ujoint{k}", mujoco.mjtGeom.mjGEOM_SPHERE, [o.ujoint_radius_m], "ujoint", pos=bk)
@@ -545,9 +580,9 @@ def _add_platform(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, cross):
     return plat
 
 
-def _add_hand(s: mujoco.MjSpec, p: MEPaMParams, h: HandParams, o: SimOptions, plat) -> None:
-    """Handle (massless, at the centroid) with its sensors, the hand, and the mocap anchor."""
-    c = p.centroid_local()
+def _add_hand(s: mujoco.MjSpec, p: MEPaMParams, h: HandParams, o: SimOptions, plat, kin=None) -> None:
+    """Handle (massless, at the centroid of ``kin``'s platform) with its sensors, the hand, and the mocap anchor."""
+    c = (p if kin is None else kin).centroid_local()
     handle = plat.add_body(name="handle", pos=np.asarray(c, dtype=float))
     handle.add_site(name="handle", pos=np.zeros(3), size=np.array([0.004, 0, 0]))
     _geom(handle, "handle_knob", mujoco.mjtGeom.mjGEOM_CYLINDER, [0.008], "platform", fromto=(0, 0, 0, 0, 0, 0.03))

@@ -39,6 +39,10 @@ class MEPaMSim:
         options: numerical settings (default :data:`~mepam_env.sim.model.DEFAULT_OPTIONS`).
         spec_hook: optional callable editing the ``MjSpec`` before compilation
             (e.g. to add marker geoms); it must not remove named elements.
+        device: a :class:`~mepam_env.device.TrueDevice` to simulate instead of the nominal
+            device: its geometry in the bodies, its friction, its camera (unless ``camera``
+            is given). ``kinematics`` is then its geometry (used by :meth:`set_pose`);
+            ``mepam_env.sim.device.apply_device`` swaps devices in place.
 
     The device starts at the home pose (paper's X_d0), at rest.
     """
@@ -50,12 +54,17 @@ class MEPaMSim:
         hand: HandParams | None = None,
         options: SimOptions | None = None,
         spec_hook: Callable[[mujoco.MjSpec], None] | None = None,
+        device=None,
     ) -> None:
         self.params = params or DEFAULT_PARAMS
-        self.camera = camera or DEFAULT_CAMERA
+        self.device = device
+        self.kinematics = self.params if device is None else device.geometry
+        """The true kinematic geometry of the simulated device (MEPaMParams or DeviceGeometry)."""
+        self.camera = camera or (DEFAULT_CAMERA if device is None else device.camera)
         self.hand = hand or DEFAULT_HAND
         self.options = options or DEFAULT_OPTIONS
-        spec = build_spec(self.params, self.camera, self.hand, self.options)
+        spec = build_spec(self.params, self.camera, self.hand, self.options,
+                          *(() if device is None else (device.geometry, device.friction_nm)))
         if spec_hook is not None:
             spec_hook(spec)
         self.spec = spec
@@ -63,7 +72,7 @@ class MEPaMSim:
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self.physics = Physics(self.model, self.data, self.params)
+        self.physics = Physics(self.model, self.data, self.kinematics)
         """Named read-only queries of the state (:class:`~mepam_env.sim.physics.Physics`)."""
         ph = self.physics
         self._hand_body, self._anchor_mocap = ph.hand_body_id, ph.anchor_mocap_id
@@ -108,14 +117,14 @@ class MEPaMSim:
         Raises:
             UnreachablePoseError (ValueError): from the inverse kinematics.
         """
-        q = inverse_kinematics(pose, self.params)
+        q = inverse_kinematics(pose, self.kinematics)
         d = self.data
         d.qvel[:] = 0.0
         d.qacc[:] = 0.0
         d.qacc_warmstart[:] = 0.0
         d.act[:] = 0.0
         d.ctrl[:] = 0.0
-        for i, lj in zip(LEGS, leg_joints(pose, q, self.params)):
+        for i, lj in zip(LEGS, leg_joints(pose, q, self.kinematics)):
             for joint, attr in _JOINT_FIELDS.items():
                 d.qpos[self._leg_qadr[(i, joint)]] = getattr(lj, attr)
         for n in ("hand_x", "hand_y", "hand_z"):
@@ -376,10 +385,11 @@ class MEPaMSim:
         if self._spec_hook is not None:
             raise TypeError("a MEPaMSim built with spec_hook cannot be pickled (the hook may not be picklable)")
         return {"params": self.params, "camera": self.camera, "hand": self.hand, "options": self.options,
+                "device": self.device,
                 "data": self.data, "user_wrench": self._user_wrench.copy(), "anchor_vel": self._anchor_vel.copy()}
 
     def __setstate__(self, state: dict) -> None:
-        self.__init__(state["params"], state["camera"], state["hand"], state["options"])
+        self.__init__(state["params"], state["camera"], state["hand"], state["options"], device=state.get("device"))
         mujoco.mj_copyData(self.data, self.model, state["data"])
         self._user_wrench[:] = state["user_wrench"]
         self._anchor_vel[:] = state["anchor_vel"]
