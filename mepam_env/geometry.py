@@ -156,6 +156,8 @@ class DeviceGeometry:
         if len(signs) != 3 or any(s not in (-1, 1) or isinstance(s, bool) for s in signs):
             raise ValueError(f"DeviceGeometry.elbow_signs must be three values in {{-1, +1}}, got {self.elbow_signs!r}")
         object.__setattr__(self, "elbow_signs", tuple(int(s) for s in signs))
+        object.__setattr__(self, "_hash", hash((self.legs, b.tobytes(), self.belt_ratio_a, self.belt_ratio_b,
+                                                self.elbow_signs)))
 
     # ---- construction ------------------------------------------------------
     @classmethod
@@ -226,12 +228,15 @@ class DeviceGeometry:
             (n.belt_ratio_a, n.belt_ratio_b, n.elbow_signs) == (self.belt_ratio_a, self.belt_ratio_b, self.elbow_signs)
 
     def __hash__(self) -> int:
-        return hash((self.legs, self.platform_vertices.tobytes(), self.belt_ratio_a, self.belt_ratio_b,
-                     self.elbow_signs))
+        return self._hash
 
     def __eq__(self, other) -> bool:
+        if self is other:
+            return True
         return isinstance(other, DeviceGeometry) and hash(self) == hash(other) and self.legs == other.legs and \
-            np.array_equal(self.platform_vertices, other.platform_vertices)
+            np.array_equal(self.platform_vertices, other.platform_vertices) and \
+            (self.belt_ratio_a, self.belt_ratio_b, self.elbow_signs) == \
+            (other.belt_ratio_a, other.belt_ratio_b, other.elbow_signs)
 
 
 @functools.lru_cache(maxsize=256)

@@ -24,6 +24,8 @@ MODES: dict[str, tuple[str, str]] = {
                     "pose source x controller x held-out profile/task grid: transparency, passivity, speed"),
     "vision": ("agents.benchmark.vision",
                "edge lines extracted from rendered camera images vs the paper's 1-px noise: accuracy, speed"),
+    "device-errors": ("agents.benchmark.device_errors",
+                      "encoder + FK vs vision on non-nominal devices: each error class, typical, worn"),
 }
 """Registered modes: name -> (module path, help text)."""
 

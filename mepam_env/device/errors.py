@@ -8,9 +8,11 @@ resolution, friction, belt stiffness, backlash and clearances are properties
 ====================  ==========  ==================  ===================================================
 field                 typical     class               rationale
 ====================  ==========  ==================  ===================================================
-geometry_m            1e-4 m      geometry            d1_i, d2_i, w_x_i, w_z_i, r_i, link length and each
-                                                      platform vertex: ISO 2768-m machining (+-0.1-0.2 mm
-                                                      at 30-120 mm) plus assembly of bolted parts
+geometry_m            1e-4 m      geometry/leg_chain  d1_i, d2_i, w_x_i, w_z_i, r_i and link length:
+                                                      ISO 2768-m machining (+-0.1-0.2 mm at 30-120 mm)
+                                                      plus assembly of bolted parts
+platform_m            1e-4 m      geometry/platform   each platform vertex (3-D, then canonicalised: only
+                                                      the side lengths remain), same rationale
 leg_direction_rad     0.05 deg    leg_direction       alpha_i and the pivot-axis tilt of each leg: a
                                                       0.1 mm dowel-pin play over ~100 mm
 encoder_offset_rad    0.1 deg     encoder_offset      zero of each of the 6 encoders: homing against a
@@ -51,7 +53,9 @@ from ..vision.camera import DEFAULT_CAMERA, PinholeCamera
 from ..vision.so3 import exp_rotation
 
 ERROR_CLASSES: dict[str, tuple[str, ...]] = {
-    "geometry": ("geometry_m",),
+    "geometry": ("geometry_m", "platform_m"),
+    "leg_chain": ("geometry_m",),
+    "platform": ("platform_m",),
     "leg_direction": ("leg_direction_rad",),
     "encoder_offset": ("encoder_offset_rad",),
     "encoder_resolution": ("encoder_counts_per_rev",),
@@ -82,6 +86,7 @@ class DeviceErrors:
     """
 
     geometry_m: float = 0.0
+    platform_m: float = 0.0
     leg_direction_rad: float = 0.0
     encoder_offset_rad: float = 0.0
     encoder_counts_per_rev: int = 0
@@ -165,7 +170,11 @@ class DeviceErrors:
         cam = camera or DEFAULT_CAMERA
         last = ""
         for _ in range(int(max_tries)):
-            dev = self._draw(rng, p, cam)
+            try:
+                dev = self._draw(rng, p, cam)
+            except ValueError as e:  # e.g. a drawn length <= 0
+                last = str(e)
+                continue
             last = dev.assembly_problem()
             if not last:
                 return dev
@@ -185,10 +194,10 @@ class DeviceErrors:
                 arm_b_length_m=leg.arm_b_length_m + dg[2], pivot_x_m=leg.pivot_x_m + dg[3],
                 pivot_z_m=leg.pivot_z_m + dg[4], link_length_m=leg.link_length_m + dg[5],
                 alpha_rad=leg.alpha_rad + da[0], tilt_rad=leg.tilt_rad + da[1], leg_radius_m=leg.leg_radius_m + dr))
-        verts = nom.platform_vertices + rng.normal(0.0, 1.0, (3, 3)) * sg
+        verts = rng.normal(0.0, 1.0, (3, 3))
         geom = nom.with_legs(legs)
-        if sg > 0.0:
-            geom = geom.with_platform_vertices(verts)
+        if self.platform_m > 0.0:
+            geom = geom.with_platform_vertices(nom.platform_vertices + verts * self.platform_m)
         offsets = rng.normal(0.0, 1.0, 6) * self.encoder_offset_rad
         dp = rng.normal(0.0, 1.0, 3) * self.camera_position_m
         dw = rng.normal(0.0, 1.0, 3) * self.camera_rotation_rad
@@ -209,7 +218,7 @@ class DeviceErrors:
 
 NO_ERRORS = DeviceErrors()
 TYPICAL = DeviceErrors(
-    geometry_m=1e-4, leg_direction_rad=0.05 * _DEG, encoder_offset_rad=0.1 * _DEG, encoder_counts_per_rev=16384,
+    geometry_m=1e-4, platform_m=1e-4, leg_direction_rad=0.05 * _DEG, encoder_offset_rad=0.1 * _DEG, encoder_counts_per_rev=16384,
     belt_stiffness_nm_per_rad=200.0, backlash_rad=0.03 * _DEG, hinge_clearance_m=1e-5, joint_clearance_m=1e-5,
     friction_nm=5e-3, leg_radius_m=1e-5, camera_position_m=2e-4, camera_rotation_rad=0.05 * _DEG,
     camera_focal_rel=0.002, camera_principal_px=1.0)
