@@ -23,6 +23,7 @@ from .observations import (OBS_MODES, PLUCKER_HIGH, PLUCKER_LOW, PLUCKER_OFFSETS
                            STATE_HIGH, STATE_LOW, STATE_SIZE, STATE_SLICES, observation_space)
 from ._kernels import as_action_array, clip_action, fill_plucker_obs
 from .arguments import ACTION_MODES, check_arguments
+from .device_hook import DeviceModel
 from .info import PROFILE_CODES, TASK_CODES, build_info, name_code
 from .rendering import AVAILABLE_RENDER_MODES, Renderer
 from .rewards import RewardConfig
@@ -147,6 +148,8 @@ class MEPaMHapticEnv(gym.Env):
     | ``camera_name`` | ``"overview"`` | camera of ``render()``: ``"overview"`` or ``"leg_camera"`` |
     | ``info_mode`` | ``"full"`` | ``"full"`` (Pose objects and strings) or ``"scalars"`` (numbers and arrays only) |
     | ``params``, ``camera``, ``hand`` | paper | device, camera and hand parameters |
+    | ``device_errors`` | ``"none"`` | the simulated device is not the nominal model: ``"typical"``, ``"worn"``, a ``DeviceErrors`` (new device per episode, from the env's seed) or a ``TrueDevice``; the controller and estimators keep the nominal model (``env.device_hook``) |
+    | ``resample_device`` | True | False: keep the first episode's device |
 
     ## Version History
 
@@ -196,12 +199,15 @@ class MEPaMHapticEnv(gym.Env):
         params: MEPaMParams | None = None,
         camera: PinholeCamera | None = None,
         hand: HandParams | None = None,
+        device_errors: Any = "none",
+        resample_device: bool = True,
     ) -> None:
         self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         check_arguments(self._kwargs)
         self.info_mode = info_mode
         self.params = params or DEFAULT_PARAMS
         self.camera = camera or DEFAULT_CAMERA
+        self.device = DeviceModel(device_errors, resample_device, self.params, self.camera)
         self.obs_mode, self.action_mode, self.render_mode = obs_mode, action_mode, render_mode
         self.residual_gate = residual_gate
         self.image_size = (int(image_size[0]), int(image_size[1]))
@@ -300,6 +306,7 @@ class MEPaMHapticEnv(gym.Env):
         rot = Pose.from_euler(np.zeros(3), *(home.euler_zyx() + [yaw, 0.0, 0.0])).rotation
         centroid = self._home_centroid + rng.uniform(-1, 1, 3) * c["reset_noise_m"]
         start = opts.get("pose") or Pose(centroid - rot @ self.params.centroid_local(), rot)
+        self.device.reset(self.sim, self.source, rng)
         q0 = self.sim.set_pose(start)
         self.sim.data.time = 0.0
         self._t, self._steps = 0.0, 0
@@ -318,7 +325,9 @@ class MEPaMHapticEnv(gym.Env):
         self._renderer.on_reset()
         truth = self.physics.platform_pose()
         obs = self._observation(truth)
-        return obs, self._info(truth, self.physics.felt_wrench(), np.zeros(6), None, {}, [], 0, False)
+        info = self._info(truth, self.physics.felt_wrench(), np.zeros(6), None, {}, [], 0, False)
+        info["device"] = self.device.summary()
+        return obs, info
 
     def _sync_time_limit(self) -> None:
         """Say once when the env's own limit differs from the registered ``TimeLimit`` (the docstring's
@@ -345,6 +354,7 @@ class MEPaMHapticEnv(gym.Env):
                              f"counted in info['action_clipped']), got {action!r}")
         phys, src, ctrl = self.sim.physics, self.source, self.controller
         q, qd = phys.actuator_state_view()  # read before the physics step only
+        q = self.device.read(q)
         b_hat = src.vertices
         twist = ctrl.begin(q, qd, b_hat)  # self._twist_hat is this array
         fd = self.scenario.venv.wrench(ctrl.centroid_hat, twist[:3], src.rotation, twist[3:])
@@ -372,7 +382,7 @@ class MEPaMHapticEnv(gym.Env):
             phys.clear_warnings()
             self.sim.set_pose(home_pose(self.params))
         truth = phys.platform_pose()
-        src.update(self._t, truth, phys.encoder_angles_view(), self.sim)
+        src.update(self._t, truth, self.device.read(phys.encoder_angles_view()), self.sim)
         self._capture_image()
         c = self._cfg
         flags, ep, er = phys.step_state(src.vertices, src.rotation, self._home_centroid, c["workspace_radius_m"],
@@ -448,7 +458,7 @@ class MEPaMHapticEnv(gym.Env):
             "torques": np.zeros(6) if out is None else out.tau_nm.copy(),
             "saturation": 0.0 if out is None else self.controller.n_saturated / 6.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
-            "task_id": self._task_id, "profile_id": self._profile_id,
+            "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self.device.device_id,
         }
         return build_info(self.info_mode, truth, est, common, terms, self.scenario.task_name,
                           self.scenario.profile_name, reasons)

@@ -1,0 +1,89 @@
+"""The env's ``device_errors`` / ``resample_device`` arguments: which true device is simulated.
+
+:class:`DeviceModel` is constructed by the env and called at reset and at each encoder read:
+
+* ``device_errors="none"`` (default): the nominal device, exactly today's behaviour (no
+  draw from the env's RNG, encoder readings are the true angles, same objects);
+* a preset name (``"typical"``, ``"worn"``) or a :class:`~mepam_env.device.DeviceErrors`:
+  a new device per episode, drawn from a seed taken from the env's RNG (so ``reset(seed=s)``
+  gives the same device), unless ``resample_device=False`` (one device, drawn at the first
+  reset, kept);
+* a :class:`~mepam_env.device.TrueDevice`: that device, every episode.
+
+At reset the device goes into the simulation in place (``sim.device.apply_device``, ~1 ms;
+no MjSpec rebuild), the vision sources observe the true legs through the true camera
+(``device.TrueLineModel``), and :meth:`read` turns true motor angles into encoder readings
+(true offsets, 14-bit quantisation). The controller, the gravity model and every estimator
+keep the nominal ``params`` and camera.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import validation as _v
+from ..device import DeviceErrors, Encoders, TrueDevice, TrueLineModel, as_device_errors
+from ..params import MEPaMParams
+from ..sim.device import apply_device
+from ..vision.camera import PinholeCamera
+
+
+def check_device_arguments(device_errors, resample_device) -> None:
+    """ValueError / TypeError for invalid ``device_errors`` / ``resample_device``."""
+    as_device_errors(device_errors)
+    _v.boolean("", "resample_device", resample_device)
+
+
+class DeviceModel:
+    """The true device of an env (module docstring). Attributes: ``device`` (the current
+    TrueDevice, None for the nominal one), ``device_id`` (its 12-hex id, ``"nominal"``)."""
+
+    def __init__(self, device_errors, resample_device: bool, params: MEPaMParams, camera: PinholeCamera) -> None:
+        check_device_arguments(device_errors, resample_device)
+        spec = as_device_errors(device_errors)
+        self.params, self.camera, self.resample = params, camera, bool(resample_device)
+        self.fixed = spec if isinstance(spec, TrueDevice) else None
+        self.errors = None if isinstance(spec, TrueDevice) or spec.is_none else spec
+        self.device: TrueDevice | None = None
+        self.encoders = Encoders(None)
+        self._line_models: list = []
+
+    @property
+    def active(self) -> bool:
+        return self.fixed is not None or self.errors is not None
+
+    @property
+    def device_id(self) -> str:
+        return "nominal" if self.device is None else self.device.device_id
+
+    def reset(self, sim, source, rng: np.random.Generator) -> None:
+        """Choose this episode's device, put it into ``sim`` and ``source`` (before ``sim.set_pose``)."""
+        if not self.active:
+            return
+        if self.fixed is not None:
+            dev = self.fixed
+        elif self.device is None or self.resample:
+            dev = self.errors.sample(np.random.default_rng(rng.integers(2**63)), self.params, self.camera)
+        else:
+            dev = self.device
+        if dev is not self.device:
+            apply_device(sim, dev, self.camera)
+            self.device = dev
+            self.encoders = Encoders(dev)
+            self._hook_source(source, dev)
+
+    def _hook_source(self, source, dev: TrueDevice) -> None:
+        for s in (source, getattr(source, "inner", None)):
+            if s is not None and hasattr(s, "line_model"):
+                s.line_model = TrueLineModel(dev, s.noise)
+
+    def read(self, q_true: np.ndarray) -> np.ndarray:
+        """Encoder readings of the true motor angles (``q_true`` itself for the nominal device)."""
+        return q_true if self.encoders.ideal else self.encoders.read(q_true)
+
+    def summary(self) -> dict:
+        """``info["device"]``: the device's description (``{"device_id": "nominal"}`` for none)."""
+        return {"device_id": "nominal"} if self.device is None else self.device.summary()
+
+
+__all__ = ["DeviceModel", "DeviceErrors", "check_device_arguments"]
