@@ -31,7 +31,7 @@ from mepam_env.device.errors import PRESETS  # noqa: E402
 from mepam_env.geometry import DeviceGeometry, LegGeometry  # noqa: E402
 from mepam_env.kinematics import _device_kernels as DK  # noqa: E402
 from mepam_env.kinematics.device import device_forward_status  # noqa: E402
-from mepam_env.params import DEFAULT_PARAMS, MEPaMParams  # noqa: E402
+from mepam_env.params import DEFAULT_PARAMS  # noqa: E402
 from mepam_env.pose import Pose  # noqa: E402
 from mepam_env.vision.noise import leg_edge_lines  # noqa: E402
 

@@ -35,7 +35,6 @@ from mepam_env.device.errors import ERROR_CLASSES, NOT_MODELLED, PRESETS
 from mepam_env.kinematics import KinematicsError, forward_kinematics, inverse_kinematics, sample_workspace_poses
 from mepam_env.params import DEFAULT_PARAMS
 from mepam_env.pose import Pose
-from mepam_env.vision.camera import DEFAULT_CAMERA
 from mepam_env.vision.closed_form import LineEstimator
 
 from . import report as R

@@ -209,7 +209,8 @@ class DeviceErrors:
                                      cam.rotation @ exp_rotation(dw), cam.position_m + dp)
         else:
             true_cam = cam
-        return TrueDevice(geometry=geom, encoder_offsets_rad=offsets, encoder_counts_per_rev=self.encoder_counts_per_rev,
+        return TrueDevice(geometry=geom, encoder_offsets_rad=offsets,
+                          encoder_counts_per_rev=self.encoder_counts_per_rev,
                           friction_nm=self.friction_nm, belt_stiffness_nm_per_rad=self.belt_stiffness_nm_per_rad,
                           backlash_rad=self.backlash_rad, hinge_clearance_m=self.hinge_clearance_m,
                           joint_clearance_m=self.joint_clearance_m, camera=true_cam, nominal_camera=cam,
@@ -218,7 +219,8 @@ class DeviceErrors:
 
 NO_ERRORS = DeviceErrors()
 TYPICAL = DeviceErrors(
-    geometry_m=1e-4, platform_m=1e-4, leg_direction_rad=0.05 * _DEG, encoder_offset_rad=0.1 * _DEG, encoder_counts_per_rev=16384,
+    geometry_m=1e-4, platform_m=1e-4, leg_direction_rad=0.05 * _DEG, encoder_offset_rad=0.1 * _DEG,
+    encoder_counts_per_rev=16384,
     belt_stiffness_nm_per_rad=200.0, backlash_rad=0.03 * _DEG, hinge_clearance_m=1e-5, joint_clearance_m=1e-5,
     friction_nm=5e-3, leg_radius_m=1e-5, camera_position_m=2e-4, camera_rotation_rad=0.05 * _DEG,
     camera_focal_rel=0.002, camera_principal_px=1.0)
