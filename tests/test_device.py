@@ -275,3 +275,31 @@ def test_structure_leg_chain_moves_encoders_camera_moves_vision(poses):
         r = class_errors(TYPICAL.only(cls), 3, sub, 0, noise)
         assert np.nanmax(r["encoder"][:, 0]) < 1e-9, cls
         assert np.nanmedian(r["vision_none"][:, 0]) > 1e-5, cls
+
+
+# ---- env hook ------------------------------------------------------------------------------
+def test_env_device_errors_argument():
+    from mepam_env.env.mepam_haptic import MEPaMHapticEnv
+    with pytest.raises(ValueError, match="device_errors"):
+        MEPaMHapticEnv(pose_source="encoder", device_errors="broken")
+    base = MEPaMHapticEnv(pose_source="encoder")
+    obs0, info0 = base.reset(seed=3)
+    assert info0["device"] == {"device_id": "nominal"} and info0["device_id"] == "nominal"
+    o1 = base.step(np.zeros(6))[0]
+    env = MEPaMHapticEnv(pose_source="encoder", device_errors="typical")
+    obs, info = env.reset(seed=3)
+    a = info["device"]["device_id"]
+    assert env.sim.device is not None and env.sim.kinematics is env.sim.device.geometry
+    assert info["pose_true"].error_to(info0["pose_true"])[0] < 1e-12  # same start: the draw has its own stream
+    o2, _, _, _, step_info = env.step(np.zeros(6))
+    assert step_info["device_id"] == a
+    assert step_info["estimation_error_m"] > 1e-5  # the encoder path is no longer exact
+    assert env.reset(seed=3)[1]["device"]["device_id"] == a != env.reset(seed=4)[1]["device"]["device_id"]
+    fixed = MEPaMHapticEnv(pose_source="encoder", device_errors="typical", resample_device=False)
+    assert len({fixed.reset(seed=k)[1]["device"]["device_id"] for k in range(3)}) == 1
+    dev = TYPICAL.sample(np.random.default_rng(9))
+    given = MEPaMHapticEnv(pose_source="vision", device_errors=dev)
+    assert given.reset(seed=0)[1]["device"]["device_id"] == dev.device_id
+    for e in (base, env, fixed, given):
+        e.close()
+    assert np.all(np.isfinite(o1)) and np.all(np.isfinite(o2))

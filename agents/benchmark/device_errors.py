@@ -111,6 +111,18 @@ def _stats(v: np.ndarray) -> dict[str, float]:
 
 
 # ---- FK accuracy / speed and reset cost ---------------------------------------------------
+def _best_call_time_us(fn, n: int = 500, batches: int = 40) -> float:
+    """Fastest batch mean (us) of ``fn()``: the figure least affected by other processes."""
+    fn()
+    best = float("inf")
+    for _ in range(batches):
+        t = time.perf_counter()
+        for _ in range(n):
+            fn()
+        best = min(best, (time.perf_counter() - t) / n)
+    return best * 1e6
+
+
 def fk_check(n_devices: int = 5, n_poses: int = 20, seed: int = 0) -> dict:
     """Newton FK of typical devices vs scipy least_squares on a pose parametrisation, and speed."""
     from scipy.optimize import least_squares
@@ -152,10 +164,12 @@ def fk_check(n_devices: int = 5, n_poses: int = 20, seed: int = 0) -> dict:
     dg, gs, hb = g.packed(), seed_vector(g), np.ascontiguousarray(home_vertices_of(g))
     b, rot, lo = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
     kernel_us = R.median_call_time_us(lambda: DK.forward_newton(q, dg, gs, hb, False, b, rot, lo))
+    kernel_best_us = _best_call_time_us(lambda: DK.forward_newton(q, dg, gs, hb, False, b, rot, lo))
     wrapper_us = R.median_call_time_us(lambda: device_forward_status(q, g))
     from mepam_env.kinematics import _kernels as KK
     gn = DEFAULT_PARAMS.geometry_vector()
     nominal_us = R.median_call_time_us(lambda: KK.forward_near(q, gn, hb, False, b, rot))
+    nominal_best_us = _best_call_time_us(lambda: KK.forward_near(q, gn, hb, False, b, rot))
     a, y = np.empty((3, 3)), np.empty((3, 3))
     DK.leg_axes(q, dg, a, y)
     bm, lm, kz = np.empty((4, 3, 3)), np.empty((4, 3)), np.empty(4)
@@ -164,7 +178,8 @@ def fk_check(n_devices: int = 5, n_poses: int = 20, seed: int = 0) -> dict:
     iters = int(DK.newton_lengths(a, y, dg, l0))
     return {"fk_vs_least_squares_max_m": worst_ref, "fk_vs_ik_truth_max_m": worst_truth,
             "fk_kernel_us": kernel_us, "fk_wrapper_us": wrapper_us,
-            "nominal_closed_form_kernel_us": nominal_us, "newton_iterations": iters}
+            "nominal_closed_form_kernel_us": nominal_us, "fk_kernel_best_us": kernel_best_us,
+            "nominal_closed_form_kernel_best_us": nominal_best_us, "newton_iterations": iters}
 
 
 def reset_cost(repeats: int = 5) -> dict:
@@ -228,9 +243,11 @@ def run(args: argparse.Namespace) -> int:
             + R.markdown_table(md_headers, md_rows)
             + f"\n\nNewton FK (typical devices): max vertex error vs scipy least_squares "
               f"{fk['fk_vs_least_squares_max_m']:.2g} m, vs the IK truth {fk['fk_vs_ik_truth_max_m']:.2g} m; "
-              f"{fk['newton_iterations']} Newton iterations; {fk['fk_kernel_us']:.3g} us per kernel call, "
+              f"{fk['newton_iterations']} Newton iterations; {fk['fk_kernel_us']:.3g} us per kernel call "
+              f"(median; fastest batch {fk['fk_kernel_best_us']:.3g} us), "
               f"{fk['fk_wrapper_us']:.3g} us through the Python wrapper (nominal closed-form kernel on the same "
-              f"machine: {fk['nominal_closed_form_kernel_us']:.3g} us; medians, shared CPU).\n\n"
+              f"machine: {fk['nominal_closed_form_kernel_us']:.3g} us median, {fk['nominal_closed_form_kernel_best_us']:.3g} us "
+              f"fastest; shared CPU).\n\n"
               f"New device: MjSpec rebuild {rc['rebuild_s'] * 1e3:.0f} ms; sample + in-place edit + reset "
               f"{rc['sample_apply_reset_s'] * 1e3:.2f} ms.\n\n{R.cpu_summary()}\n")
     R.write_text(out / "device_errors.md", text)

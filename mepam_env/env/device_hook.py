@@ -5,9 +5,10 @@
 * ``device_errors="none"`` (default): the nominal device, exactly today's behaviour (no
   draw from the env's RNG, encoder readings are the true angles, same objects);
 * a preset name (``"typical"``, ``"worn"``) or a :class:`~mepam_env.device.DeviceErrors`:
-  a new device per episode, drawn from a seed taken from the env's RNG (so ``reset(seed=s)``
-  gives the same device), unless ``resample_device=False`` (one device, drawn at the first
-  reset, kept);
+  a new device per episode, drawn from a child of the env's RNG (``Generator.spawn``: the
+  env's own stream is not advanced, so a seed gives the same scenario with and without device
+  errors, and ``reset(seed=s)`` the same device), unless ``resample_device=False`` (one device,
+  drawn at the first reset, kept);
 * a :class:`~mepam_env.device.TrueDevice`: that device, every episode.
 
 At reset the device goes into the simulation in place (``sim.device.apply_device``, ~1 ms;
@@ -63,7 +64,7 @@ class DeviceModel:
         if self.fixed is not None:
             dev = self.fixed
         elif self.device is None or self.resample:
-            dev = self.errors.sample(np.random.default_rng(rng.integers(2**63)), self.params, self.camera)
+            dev = self.errors.sample(rng.spawn(1)[0], self.params, self.camera)
         else:
             dev = self.device
         if dev is not self.device:

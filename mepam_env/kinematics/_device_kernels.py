@@ -141,6 +141,11 @@ def _side2(dg, i, j):
 
 
 @njit(cache=True)
+def _det3(a00, a01, a02, a10, a11, a12, a20, a21, a22):
+    return a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) + a02 * (a10 * a21 - a11 * a20)
+
+
+@njit(cache=True)
 def newton_lengths(a, y, dg, l_io):
     """Newton on ``f_k(l) = ||B_i - B_j||^2 - d_ij^2`` (pairs 12, 23, 31), in place on l_io (3,).
 
@@ -172,16 +177,18 @@ def newton_lengths(a, y, dg, l_io):
             return it
         if it == NEWTON_MAX_ITER:
             break
-        det = (jac[0, 0] * (jac[1, 1] * jac[2, 2] - jac[1, 2] * jac[2, 1])
-               - jac[0, 1] * (jac[1, 0] * jac[2, 2] - jac[1, 2] * jac[2, 0])
-               + jac[0, 2] * (jac[1, 0] * jac[2, 1] - jac[1, 1] * jac[2, 0]))
-        if abs(det) < 1e-12 * dmin * dmin * dmin:
+        det = _det3(jac[0, 0], jac[0, 1], jac[0, 2], jac[1, 0], jac[1, 1], jac[1, 2], jac[2, 0], jac[2, 1], jac[2, 2])
+        if not abs(det) >= 1e-12 * dmin * dmin * dmin:
             return -1
-        step = np.linalg.solve(jac, f)
-        for i in range(3):
-            if not math.isfinite(step[i]):
-                return -1
-            l_io[i] -= step[i]
+        jm = jac
+        s0 = _det3(f[0], jm[0, 1], jm[0, 2], f[1], jm[1, 1], jm[1, 2], f[2], jm[2, 1], jm[2, 2]) / det  # Cramer
+        s1 = _det3(jm[0, 0], f[0], jm[0, 2], jm[1, 0], f[1], jm[1, 2], jm[2, 0], f[2], jm[2, 2]) / det
+        s2 = _det3(jm[0, 0], jm[0, 1], f[0], jm[1, 0], jm[1, 1], f[1], jm[2, 0], jm[2, 1], f[2]) / det
+        if not (math.isfinite(s0) and math.isfinite(s1) and math.isfinite(s2)):
+            return -1
+        l_io[0] -= s0
+        l_io[1] -= s1
+        l_io[2] -= s2
     return -1
 
 
