@@ -9,7 +9,7 @@ Tolerances, and why:
 * Sim of a typical device: set_pose is closed form (1e-12 m); held and in motion the bounds of
   tests/test_sim.py (1e-6 m at rest, 1e-5 m / 1e-4 rad along the paper's trajectory).
 * Structure (study, noise-free lines): a leg-chain error leaves vision at its floor (measured
-  3e-13 m; asserted 1e-9 m) and moves the encoder estimate by ~0.1 mm (asserted > 1e-5 m, 10x
+  ~3e-16 m; asserted 1e-9 m) and moves the encoder estimate by ~0.2 mm (asserted > 1e-5 m, 10x
   below the measured median); camera errors the opposite.
 """
 

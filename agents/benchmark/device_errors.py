@@ -246,8 +246,8 @@ def run(args: argparse.Namespace) -> int:
               f"{fk['newton_iterations']} Newton iterations; {fk['fk_kernel_us']:.3g} us per kernel call "
               f"(median; fastest batch {fk['fk_kernel_best_us']:.3g} us), "
               f"{fk['fk_wrapper_us']:.3g} us through the Python wrapper (nominal closed-form kernel on the same "
-              f"machine: {fk['nominal_closed_form_kernel_us']:.3g} us median, {fk['nominal_closed_form_kernel_best_us']:.3g} us "
-              f"fastest; shared CPU).\n\n"
+              f"machine: {fk['nominal_closed_form_kernel_us']:.3g} us median, "
+              f"{fk['nominal_closed_form_kernel_best_us']:.3g} us fastest; shared CPU).\n\n"
               f"New device: MjSpec rebuild {rc['rebuild_s'] * 1e3:.0f} ms; sample + in-place edit + reset "
               f"{rc['sample_apply_reset_s'] * 1e3:.2f} ms.\n\n{R.cpu_summary()}\n")
     R.write_text(out / "device_errors.md", text)
