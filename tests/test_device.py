@@ -284,7 +284,7 @@ def test_env_device_errors_argument():
         MEPaMHapticEnv(pose_source="encoder", device_errors="broken")
     base = MEPaMHapticEnv(pose_source="encoder")
     obs0, info0 = base.reset(seed=3)
-    assert info0["device"] == {"device_id": "nominal"} and info0["device_id"] == "nominal"
+    assert info0["device"]["device_id"] == "nominal" and info0["device_id"] == 0
     o1 = base.step(np.zeros(6))[0]
     env = MEPaMHapticEnv(pose_source="encoder", device_errors="typical")
     obs, info = env.reset(seed=3)
@@ -292,7 +292,7 @@ def test_env_device_errors_argument():
     assert env.sim.device is not None and env.sim.kinematics is env.sim.device.geometry
     assert info["pose_true"].error_to(info0["pose_true"])[0] < 1e-12  # same start: the draw has its own stream
     o2, _, _, _, step_info = env.step(np.zeros(6))
-    assert step_info["device_id"] == a
+    assert step_info["device_id"] == int(a, 16)
     assert step_info["estimation_error_m"] > 1e-5  # the encoder path is no longer exact
     assert env.reset(seed=3)[1]["device"]["device_id"] == a != env.reset(seed=4)[1]["device"]["device_id"]
     fixed = MEPaMHapticEnv(pose_source="encoder", device_errors="typical", resample_device=False)

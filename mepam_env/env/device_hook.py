@@ -37,7 +37,8 @@ def check_device_arguments(device_errors, resample_device) -> None:
 
 class DeviceModel:
     """The true device of an env (module docstring). Attributes: ``device`` (the current
-    TrueDevice, None for the nominal one), ``device_id`` (its 12-hex id, ``"nominal"``)."""
+    TrueDevice, None for the nominal one), ``device_id`` (its 12-hex id, ``"nominal"``) and
+    ``device_code`` (the same as an int, 0 nominal: ``info["device_id"]`` of every step)."""
 
     def __init__(self, device_errors, resample_device: bool, params: MEPaMParams, camera: PinholeCamera) -> None:
         check_device_arguments(device_errors, resample_device)
@@ -56,6 +57,11 @@ class DeviceModel:
     @property
     def device_id(self) -> str:
         return "nominal" if self.device is None else self.device.device_id
+
+    @property
+    def device_code(self) -> int:
+        """``device_id`` as an integer (48 bits; 0 for the nominal device): ``info["device_id"]``."""
+        return 0 if self.device is None else int(self.device.device_id, 16)
 
     def reset(self, sim, source, rng: np.random.Generator) -> None:
         """Choose this episode's device, put it into ``sim`` and ``source`` (before ``sim.set_pose``)."""
@@ -83,8 +89,10 @@ class DeviceModel:
         return q_true if self.encoders.ideal else self.encoders.read(q_true)
 
     def summary(self) -> dict:
-        """``info["device"]``: the device's description (``{"device_id": "nominal"}`` for none)."""
-        return {"device_id": "nominal"} if self.device is None else self.device.summary()
+        """``info["device"]`` at reset (``info_mode="full"``): the device's description, with its hex id."""
+        out = {"device_id": "nominal"} if self.device is None else self.device.summary()
+        out["device_code"] = self.device_code
+        return out
 
 
 __all__ = ["DeviceModel", "DeviceErrors", "check_device_arguments"]

@@ -326,7 +326,8 @@ class MEPaMHapticEnv(gym.Env):
         truth = self.physics.platform_pose()
         obs = self._observation(truth)
         info = self._info(truth, self.physics.felt_wrench(), np.zeros(6), None, {}, [], 0, False)
-        info["device"] = self.device.summary()
+        if self.info_mode == "full":
+            info["device"] = self.device.summary()
         return obs, info
 
     def _sync_time_limit(self) -> None:
@@ -458,7 +459,7 @@ class MEPaMHapticEnv(gym.Env):
             "torques": np.zeros(6) if out is None else out.tau_nm.copy(),
             "saturation": 0.0 if out is None else self.controller.n_saturated / 6.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
-            "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self.device.device_id,
+            "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self.device.device_code,
         }
         return build_info(self.info_mode, truth, est, common, terms, self.scenario.task_name,
                           self.scenario.profile_name, reasons)
