@@ -29,6 +29,9 @@ action_clipped            both       entries of the action outside [-1, 1] this 
 time_s                    both       simulated time (s)
 physics_diverged          both       MuJoCo flagged a bad state this step (bool)
 task_id, profile_id       both       :data:`TASK_CODES` / :data:`PROFILE_CODES` index, -1 custom
+device_id                 both       the simulated device (``env.device_hook``): 0 nominal, else its
+                                     48-bit id (the int of ``info["device"]["device_id"]``)
+device                    full       at reset only: the true device's description (dict)
 termination_code          both       bitmask of :data:`TERMINATION_CODES`, 0 if running
 pose_true, pose_estimate  full       :class:`~mepam_env.pose.Pose`
 task, profile             full       names (class name for custom instances)
