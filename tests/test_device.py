@@ -303,3 +303,13 @@ def test_env_device_errors_argument():
     for e in (base, env, fixed, given):
         e.close()
     assert np.all(np.isfinite(o1)) and np.all(np.isfinite(o2))
+
+
+def test_device_errors_benchmark_tiny(tmp_path, capsys):
+    from agents.benchmark.__main__ import main
+    rc = main(["device-errors", "--devices", "1", "--poses", "3", "--out", str(tmp_path)])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "typical" in text and "Newton FK" in text
+    for name in ("device_errors.md", "device_errors.csv", "device_errors.png", "summary.json"):
+        assert (tmp_path / name).stat().st_size > 0

@@ -18,7 +18,8 @@ not act in a static study. Also measured: Newton FK accuracy against an independ
 least-squares solve and its speed, and the cost of a new device at reset.
 
 Outputs in ``--out``: ``device_errors.md``, ``device_errors.csv``, ``device_errors.png``,
-``summary.json``.
+``summary.json``; with ``--reset-only``, ``reset_overhead.md`` (a default episode's wall time
+against ``reset`` with and without a new device).
 """
 
 from __future__ import annotations
@@ -201,6 +202,33 @@ def reset_cost(repeats: int = 5) -> dict:
     return {"rebuild_s": rebuild_s, "sample_apply_reset_s": float(np.median(ts))}
 
 
+def env_reset_overhead(n_resets: int = 5) -> dict:
+    """Default env (vision source, paper noise, 2 s): wall time of one zero-action episode, and of
+    ``reset`` with ``device_errors="none"`` vs ``"typical"`` (a new device each reset)."""
+    from mepam_env.env.mepam_haptic import MEPaMHapticEnv
+
+    out = {}
+    for de in ("none", "typical"):
+        env = MEPaMHapticEnv(device_errors=de)
+        env.reset(seed=0)
+        if de == "none":
+            t = time.perf_counter()
+            done = False
+            while not done:
+                _, _, term, trunc, _ = env.step(np.zeros(6))
+                done = term or trunc
+            out["episode_s"] = time.perf_counter() - t
+        ts = []
+        for k in range(n_resets):
+            t = time.perf_counter()
+            env.reset(seed=1 + k)
+            ts.append(time.perf_counter() - t)
+        out[f"reset_{de}_s"] = float(np.median(ts))
+        env.close()
+    out["overhead_share"] = (out["reset_typical_s"] - out["reset_none_s"]) / out["episode_s"]
+    return out
+
+
 # ---- command line -----------------------------------------------------------------------
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("results/device_errors"), help="output directory")
@@ -208,11 +236,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--devices", type=int, default=20, help="devices per row")
     parser.add_argument("--poses", type=int, default=50, help="static workspace poses per device")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--reset-only", action="store_true", help="only the env reset overhead")
 
 
 def run(args: argparse.Namespace) -> int:
     n_dev, n_pose = (5, 10) if args.quick else (args.devices, args.poses)
     out = R.ensure_dir(args.out)
+    if args.reset_only:
+        ro = env_reset_overhead()
+        text = (f"Default episode (2 s, vision, paper noise, zero action): {ro['episode_s']:.2f} s wall; reset "
+                f"{ro['reset_none_s'] * 1e3:.1f} ms with device_errors='none', {ro['reset_typical_s'] * 1e3:.1f} ms "
+                f"with 'typical' (new device each reset): overhead {100 * ro['overhead_share']:.2f} % of the "
+                f"episode.\n\n{R.cpu_summary()}\n")
+        R.write_text(out / "reset_overhead.md", text)
+        print(text)
+        return 0
     poses = sample_workspace_poses(np.random.default_rng(args.seed + 777), n_pose)
     results = {}
     rows = []
@@ -236,8 +274,8 @@ def run(args: argparse.Namespace) -> int:
         cells.append(f"{results[label]['encoder']['med_rad'] * 1e3:.3g} / "
                      f"{results[label]['vision_none']['med_rad'] * 1e3:.3g}")
         md_rows.append(cells)
-    fk = fk_check(3 if args.quick else 10, 10 if args.quick else 50, args.seed)
-    rc = reset_cost(3 if args.quick else 10)
+    fk = fk_check(min(n_dev, 10), min(n_pose, 50), args.seed)
+    rc = reset_cost(min(n_dev, 10))
     text = (f"Handle position error (mm), median / p90 over {n_dev} devices x {n_pose} poses per row "
             f"(class alone at its typical 1-sigma; `none` = noise floor).\n\n"
             + R.markdown_table(md_headers, md_rows)
