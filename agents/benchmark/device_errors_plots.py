@@ -27,10 +27,10 @@ def plot_errors(results: dict, path: Path, n_dev: int, n_pose: int) -> Path:
         bars = ax.bar(x + (k - 1.5) * w, np.maximum(med, 1e-12), w, label=LABELS[est])
         ax.plot(x + (k - 1.5) * w, np.maximum(p90, 1e-12), "_", ms=10, color=bars.patches[0].get_facecolor())
     ax.set_yscale("log")
-    ax.set_ylim(1e-10, None)
+    ax.set_ylim(3e-3, 3.0)  # machine-precision bars (an estimate the class does not affect) fall below
     ax.set_xticks(x)
     ax.set_xticklabels(rows, rotation=30, ha="right")
-    ax.set_ylabel("handle position error (mm), median (bar) and p90 (tick)")
+    ax.set_ylabel("handle position error (mm)\nmedian (bar), p90 (tick); none shown: < 3e-3 mm")
     ax.set_title(f"Pose error on devices that are not the nominal model ({n_dev} devices x {n_pose} poses per row)")
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=8)
