@@ -11,7 +11,7 @@
   drawn at the first reset, kept);
 * a :class:`~mepam_env.device.TrueDevice`: that device, every episode.
 
-At reset the device goes into the simulation in place (``sim.device.apply_device``, ~1 ms;
+At reset the device goes into the simulation in place (``sim.device.apply_device``, ~5 ms;
 no MjSpec rebuild), the vision sources observe the true legs through the true camera
 (``device.TrueLineModel``), and :meth:`read` turns true motor angles into encoder readings
 (true offsets, 14-bit quantisation). The controller, the gravity model and every estimator

@@ -6,8 +6,9 @@ MEPaMParams. Inverse kinematics, A_i(q) and the Jacobians are the nominal formul
 with each leg's own frame and lengths; the forward kinematics is Newton's method
 on the three loop closures from the nominal closed-form solution
 (``_device_kernels.forward_newton``): 2-3 iterations for the errors of a real
-device, agreement with an independent least-squares solve to ~1e-15 m, and
-~3 us per call (``python -m agents.benchmark device-errors --fk-only``).
+device, agreement with an independent least-squares solve to 7e-14 m, and
+5.4 us per compiled call (fastest batch; the nominal closed form: 3.2 us), measured by
+``python -m agents.benchmark device-errors``.
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
 """Swap the simulated device in place: a new :class:`~mepam_env.device.TrueDevice` without recompiling.
 
 Rebuilding the model with ``MjSpec`` costs ~0.3-0.4 s (three 512-facet link meshes,
-convex hulls); a new device per episode instead edits the compiled model, which takes
-~1 ms (``python -m agents.benchmark device-errors --reset-cost``). What
+convex hulls); a new device per episode instead edits the compiled model: drawing the
+device, editing and resetting take ~12 ms, and the env's reset goes from 8.3 to 13.8 ms
+(``python -m agents.benchmark device-errors [--reset-only]``). What
 :func:`apply_device` writes, with the builder's own formulas (``sim.model``):
 
 * per leg: ``body_pos``/``body_quat`` of ``leg{i}_base``, ``leg{i}_sun``, ``leg{i}_arm_a``
