@@ -381,3 +381,24 @@ def test_render_modes_and_camera_through_the_wrapper_chain(monkeypatch):
     # gym.make reaches the constructor (the entry point declares "human"), so the same one clear line
     with pytest.raises(ValueError, match="needs a display"):
         gym.make(ID, render_mode="human", render_size=SMALL, pose_source="oracle")
+
+
+def test_reset_option_device_selects_the_true_device():
+    from mepam_env import MEPaMParams
+    from mepam_env.device import DeviceErrors
+
+    dev = DeviceErrors.preset("typical").sample(np.random.default_rng(5), MEPaMParams())
+    env = gym.make(ID, pose_source="encoder", device_errors="typical")
+    _, info = env.reset(seed=0)
+    drawn = info["device_id"]
+    _, info = env.reset(seed=0, options={"device": dev})
+    assert info["device_id"] == int(dev.device_id, 16) != drawn
+    _, info = env.reset(seed=0)  # the next episode draws again, from the seed
+    assert info["device_id"] == drawn
+    with pytest.raises(ValueError, match="TrueDevice"):
+        env.reset(options={"device": "typical"})
+    env.close()
+    nominal = gym.make(ID, pose_source="oracle")
+    with pytest.raises(ValueError, match="device_errors"):
+        nominal.reset(options={"device": dev})
+    nominal.close()

@@ -63,11 +63,17 @@ class DeviceModel:
         """``device_id`` as an integer (48 bits; 0 for the nominal device): ``info["device_id"]``."""
         return 0 if self.device is None else int(self.device.device_id, 16)
 
-    def reset(self, sim, source, rng: np.random.Generator) -> None:
-        """Choose this episode's device, put it into ``sim`` and ``source`` (before ``sim.set_pose``)."""
+    def reset(self, sim, source, rng: np.random.Generator, override: TrueDevice | None = None) -> None:
+        """Choose this episode's device (``override``: ``reset(options={"device": ...})``), put it into
+        ``sim`` and ``source`` (before ``sim.set_pose``)."""
+        if override is not None and not self.active:
+            raise ValueError("options['device'] needs an env built with device_errors other than 'none' "
+                             "(a preset, DeviceErrors or TrueDevice)")
         if not self.active:
             return
-        if self.fixed is not None:
+        if override is not None:
+            dev = override
+        elif self.fixed is not None:
             dev = self.fixed
         elif self.device is None or self.resample:
             dev = self.errors.sample(rng.spawn(1)[0], self.params, self.camera)

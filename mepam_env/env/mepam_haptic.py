@@ -92,8 +92,8 @@ class MEPaMHapticEnv(gym.Env):
     The paper's initial pose X_d0 with the centroid moved uniformly by up to
     ``reset_noise_m`` per axis and the yaw by up to ``reset_noise_rad``, at rest,
     the hand on the handle. The pose source starts calibrated (X_hat = truth).
-    ``reset(options={"task": ..., "profile": ..., "pose": ...})`` picks the episode's
-    virtual environment, user profile and start pose instead of drawing them
+    ``reset(options={"task": ..., "profile": ..., "pose": ..., "device": ...})`` picks the
+    episode's virtual environment, user profile, start pose and true device instead of drawing them
     (the generator's draws are made all the same, so the rest of the episode's
     randomness does not depend on the options).
 
@@ -297,8 +297,9 @@ class MEPaMHapticEnv(gym.Env):
         """Start an episode. ``options`` (all optional) picks its scenario instead of drawing it:
         ``"task"`` (a virtual-environment name or ``VirtualEnv``), ``"profile"`` (a profile name
         or ``Profile``), ``"pose"`` (start pose: a :class:`~mepam_env.pose.Pose` or the paper's
-        6-vector ``[x, y, z, phi, theta, psi]`` of B_1; no reset noise is added). Unknown keys
-        and invalid values raise ``ValueError``."""
+        6-vector ``[x, y, z, phi, theta, psi]`` of B_1; no reset noise is added), ``"device"``
+        (a :class:`~mepam_env.device.TrueDevice` for this episode; the env must have been built
+        with ``device_errors``). Unknown keys and invalid values raise ``ValueError``."""
         super().reset(seed=seed)
         opts = parse_reset_options(options, self.params)
         self._check_time_limit()
@@ -310,7 +311,7 @@ class MEPaMHapticEnv(gym.Env):
         rot = Pose.from_euler(np.zeros(3), *(home.euler_zyx() + [yaw, 0.0, 0.0])).rotation
         centroid = self._home_centroid + rng.uniform(-1, 1, 3) * c["reset_noise_m"]
         start = opts.get("pose") or Pose(centroid - rot @ self.params.centroid_local(), rot)
-        self.device.reset(self.sim, self.source, rng)
+        self.device.reset(self.sim, self.source, rng, opts.get("device"))
         q0 = self.sim.set_pose(start)
         self.sim.data.time = 0.0
         self._t, self._steps = 0.0, 0

@@ -15,6 +15,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..device import TrueDevice
 from ..haptics import Profile, VirtualEnv, list_profiles, list_virtual_envs, make_profile, make_virtual_env
 from ..kinematics import KinematicsError, inverse_kinematics
 from ..kinematics import _kernels as KK
@@ -119,13 +120,14 @@ class Scenario:
                                 None if vel is None else vel(t_s))
 
 
-RESET_OPTIONS = ("task", "profile", "pose")
+RESET_OPTIONS = ("task", "profile", "pose", "device")
 """Keys ``reset(options=...)`` accepts."""
 
 
 def parse_reset_options(options, params: MEPaMParams) -> dict:
     """Validated ``reset`` options: ``task`` (name or VirtualEnv), ``profile`` (name or Profile), ``pose``
-    (Pose or the 6-vector ``[x, y, z, phi, theta, psi]`` of B_1, m and rad, reachable). ValueError otherwise."""
+    (Pose or the 6-vector ``[x, y, z, phi, theta, psi]`` of B_1, m and rad, reachable), ``device`` (a
+    TrueDevice, for an env built with device errors). ValueError otherwise."""
     if options is None:
         return {}
     if not isinstance(options, dict):
@@ -134,20 +136,19 @@ def parse_reset_options(options, params: MEPaMParams) -> dict:
     if unknown:
         raise ValueError(f"unknown reset option(s) {unknown}: valid keys are {RESET_OPTIONS}")
     out = {}
-    if options.get("task") is not None:
-        t = options["task"]
-        if isinstance(t, str) and t not in list_virtual_envs():
-            raise ValueError(f"options['task'] must be one of {list_virtual_envs()} or a VirtualEnv, got {t!r}")
-        if not isinstance(t, (str, VirtualEnv)):
-            raise ValueError(f"options['task'] must be a virtual-environment name or a VirtualEnv, got {t!r}")
-        out["task"] = t
-    if options.get("profile") is not None:
-        p = options["profile"]
-        if isinstance(p, str) and p not in list_profiles():
-            raise ValueError(f"options['profile'] must be one of {list_profiles()} or a Profile, got {p!r}")
-        if not isinstance(p, (str, Profile)):
-            raise ValueError(f"options['profile'] must be a profile name or a Profile, got {p!r}")
-        out["profile"] = p
+    for key, names, cls, kind in (("task", list_virtual_envs(), VirtualEnv, "a virtual-environment name"),
+                                  ("profile", list_profiles(), Profile, "a profile name")):
+        value = options.get(key)
+        if value is None:
+            continue
+        if not isinstance(value, (str, cls)) or (isinstance(value, str) and value not in names):
+            raise ValueError(f"options[{key!r}] must be {kind} (one of {names}) or a {cls.__name__}, got {value!r}")
+        out[key] = value
+    if options.get("device") is not None:
+        if not isinstance(options["device"], TrueDevice):
+            raise ValueError(f"options['device'] must be a TrueDevice (e.g. DeviceErrors.sample(rng, params)), "
+                             f"got {options['device']!r}")
+        out["device"] = options["device"]
     if options.get("pose") is not None:
         pose = options["pose"]
         if not isinstance(pose, Pose):
