@@ -40,6 +40,7 @@ def test_sb3_check_env():
 def test_module_syntax_id_and_info_terms():
     env = gym.make("mepam_env:" + ID)
     obs, info = env.reset(seed=1)
+    env.action_space.seed(1)  # sample() draws from the space's own generator: seed it for a reproducible action
     obs, reward, *_, info = env.step(env.action_space.sample())
     for key in INFO_KEYS:
         assert key in info
@@ -86,6 +87,7 @@ def test_pickle_round_trip_continues_identically():
 def test_make_vec(mode):
     envs = gym.make_vec(ID, num_envs=2, vectorization_mode=mode)
     obs, _ = envs.reset(seed=[1, 2])
+    envs.action_space.seed(0)  # reproducible actions, independent of test order
     assert obs.shape == (2, 62) and obs.dtype == np.float32
     for _ in range(20):
         obs, rew, term, trunc, info = envs.step(envs.action_space.sample())

@@ -13,7 +13,6 @@ from mepam_env.haptics import (DEFAULT_CONTROL_DT_S, HOME_CENTROID_M, HOME_ROTAT
                                Sine, Sphere, Spring, Step, ViscousField, list_profiles, list_virtual_envs,
                                make_profile, make_virtual_env, paper_actuator_trajectory, passivity_min_damping)
 
-RNG = np.random.default_rng(12345)
 Z3 = np.zeros(3)
 
 
@@ -78,12 +77,12 @@ def tilted_wall(b=3.0):
     return PlaneWall(point_m=(0.05, 0.0, 0.17), normal=(0.3, -0.2, 1.0), stiffness_n_per_m=2500.0, damping_ns_per_m=b)
 
 
-def test_wall_static_force_is_k_times_penetration():
+def test_wall_static_force_is_k_times_penetration(rng):
     wall = tilted_wall()
     n = np.array(wall.normal)
     for _ in range(50):
-        d = RNG.uniform(1e-6, 0.02)
-        p = np.array(wall.point_m) - d * n + np.cross(n, RNG.normal(size=3)) * 0.01  # offset along the plane
+        d = rng.uniform(1e-6, 0.02)
+        p = np.array(wall.point_m) - d * n + np.cross(n, rng.normal(size=3)) * 0.01  # offset along the plane
         w = wall.wrench(p, Z3, None, None)
         assert wall.penetration_m(p) == pytest.approx(d, rel=1e-9)
         np.testing.assert_allclose(w[:3], wall.stiffness_n_per_m * d * n, rtol=1e-9, atol=1e-12)
@@ -91,26 +90,26 @@ def test_wall_static_force_is_k_times_penetration():
         assert wall.potential_j(p) == pytest.approx(0.5 * wall.stiffness_n_per_m * d * d, rel=1e-9)
 
 
-def test_wall_no_force_outside_contact_any_velocity():
+def test_wall_no_force_outside_contact_any_velocity(rng):
     wall = tilted_wall()
     n = np.array(wall.normal)
     for _ in range(200):
-        p = np.array(wall.point_m) + RNG.uniform(0.0, 0.05) * n + 0.02 * RNG.normal(size=3) * [1, 1, 0]
+        p = np.array(wall.point_m) + rng.uniform(0.0, 0.05) * n + 0.02 * rng.normal(size=3) * [1, 1, 0]
         if wall.penetration_m(p) > 0:
             continue
-        v = RNG.normal(scale=1.0, size=3)
-        assert np.all(wall.wrench(p, v, None, RNG.normal(size=3)) == 0.0)
+        v = rng.normal(scale=1.0, size=3)
+        assert np.all(wall.wrench(p, v, None, rng.normal(size=3)) == 0.0)
 
 
-def test_wall_unilateral_and_damping_in_contact():
+def test_wall_unilateral_and_damping_in_contact(rng):
     wall = tilted_wall(b=10.0)
     n = np.array(wall.normal)
     k, b = wall.stiffness_n_per_m, wall.damping_ns_per_m
     saw_clamp = saw_push = False
     for _ in range(500):
-        d = RNG.uniform(1e-5, 0.01)
+        d = rng.uniform(1e-5, 0.01)
         p = np.array(wall.point_m) - d * n
-        v = RNG.normal(scale=2.0, size=3)
+        v = rng.normal(scale=2.0, size=3)
         f = wall.wrench(p, v, None, None)[:3]
         expected = max(0.0, k * d - b * (v @ n))
         assert f @ n >= 0.0  # never pulls
@@ -120,10 +119,10 @@ def test_wall_unilateral_and_damping_in_contact():
     assert saw_clamp and saw_push
 
 
-def test_wall_batch_matches_single_calls():
+def test_wall_batch_matches_single_calls(rng):
     wall = tilted_wall()
-    p = np.array(wall.point_m) + RNG.uniform(-0.02, 0.02, (300, 3))
-    v = RNG.normal(size=(300, 3))
+    p = np.array(wall.point_m) + rng.uniform(-0.02, 0.02, (300, 3))
+    v = rng.normal(size=(300, 3))
     single = np.array([wall.wrench(pi, vi, None, None) for pi, vi in zip(p, v)])
     np.testing.assert_allclose(wall.wrench_batch(p, v), single, rtol=1e-12, atol=1e-12)
     comp = wall + make_virtual_env("viscous")
@@ -132,14 +131,14 @@ def test_wall_batch_matches_single_calls():
 
 
 # ------------------------------------------------------- sphere, box ---------
-def test_sphere_obstacle_and_cavity():
+def test_sphere_obstacle_and_cavity(rng):
     c = np.array([0.1, 0.0, 0.18])
     ball = Sphere(center_m=c, radius_m=0.03, stiffness_n_per_m=1000.0, damping_ns_per_m=0.0)
     cave = Sphere(center_m=c, radius_m=0.03, stiffness_n_per_m=1000.0, damping_ns_per_m=0.0, inside=True)
     for _ in range(100):
-        u = RNG.normal(size=3)
+        u = rng.normal(size=3)
         u /= np.linalg.norm(u)
-        r = RNG.uniform(0.001, 0.06)
+        r = rng.uniform(0.001, 0.06)
         p = c + r * u
         fb, fc = ball.wrench(p, Z3, None, None)[:3], cave.wrench(p, Z3, None, None)[:3]
         np.testing.assert_allclose(fb, 1000.0 * max(0.0, 0.03 - r) * u, atol=1e-12)
@@ -164,15 +163,15 @@ def test_box_least_penetration_face_and_cavity():
     assert cav.penetration_m(p) == pytest.approx(math.hypot(0.01, 0.005), rel=1e-12)
 
 
-def test_box_rotation_equivariance():
-    q = random_rotation(RNG)
+def test_box_rotation_equivariance(rng):
+    q = random_rotation(rng)
     c = np.array([0.05, -0.01, 0.16])
     kw = dict(half_extents_m=(0.03, 0.02, 0.01), stiffness_n_per_m=1500.0, damping_ns_per_m=4.0)
     for inside in (False, True):
         plain = Box(center_m=(0, 0, 0), inside=inside, **kw)
         turned = Box(center_m=c, rotation=q, inside=inside, **kw)
         for _ in range(100):
-            loc, vel = RNG.uniform(-0.04, 0.04, 3), RNG.normal(size=3)
+            loc, vel = rng.uniform(-0.04, 0.04, 3), rng.normal(size=3)
             f0 = plain.wrench(loc, vel, None, None)[:3]
             f1 = turned.wrench(c + q @ loc, q @ vel, None, None)[:3]
             np.testing.assert_allclose(f1, q @ f0, rtol=1e-9, atol=1e-9)
@@ -183,10 +182,10 @@ def test_box_rotation_equivariance():
     Box(rotation=expm_so3([0.3, -0.2, 0.5])), Box(inside=True, half_extents_m=(0.01, 0.01, 0.01)),
     Spring(rotational_stiffness_nm_per_rad=0.0), make_virtual_env("wall") + Spring() + Sphere(),
 ], ids=["wall", "sphere", "cavity", "box", "box_cavity", "spring", "composite"])
-def test_static_force_is_minus_gradient_of_potential(env):
+def test_static_force_is_minus_gradient_of_potential(rng, env):
     checked = 0
     for _ in range(400):
-        p = HOME_CENTROID_M + RNG.uniform(-0.05, 0.05, 3)
+        p = HOME_CENTROID_M + rng.uniform(-0.05, 0.05, 3)
         f = env.wrench(p, Z3, None, None)[:3]
         if np.linalg.norm(f) < 1e-3:
             continue
@@ -197,10 +196,10 @@ def test_static_force_is_minus_gradient_of_potential(env):
 
 
 # ----------------------------------------------------------------- spring ---
-def test_spring_rotational_moment_is_minus_gradient():
+def test_spring_rotational_moment_is_minus_gradient(rng):
     s = Spring(rotational_stiffness_nm_per_rad=0.7, rotational_damping_nms_per_rad=0.0)
     for _ in range(30):
-        r = expm_so3(RNG.normal(scale=0.8, size=3)) @ np.asarray(HOME_ROTATION)
+        r = expm_so3(rng.normal(scale=0.8, size=3)) @ np.asarray(HOME_ROTATION)
         m = s.wrench(HOME_CENTROID_M, Z3, r, Z3)[3:]
         # left (F0) perturbation R' = exp([e]x) R matches an angular velocity in F0
         g = numeric_gradient(lambda e: s.potential_j(HOME_CENTROID_M, expm_so3(e) @ r), Z3)
@@ -219,26 +218,26 @@ def test_spring_rotation_error_is_rotation_vector(theta):
         assert min(np.abs(e - math.pi * u).max(), np.abs(e + math.pi * u).max()) < 1e-9
 
 
-def test_spring_and_viscous_damping():
+def test_spring_and_viscous_damping(rng):
     s = Spring(stiffness_n_per_m=0.0, damping_ns_per_m=3.0, rotational_stiffness_nm_per_rad=0.0,
                rotational_damping_nms_per_rad=0.02)
-    v, w = RNG.normal(size=3), RNG.normal(size=3)
+    v, w = rng.normal(size=3), rng.normal(size=3)
     np.testing.assert_allclose(s.wrench(HOME_CENTROID_M, v, None, w), np.r_[-3.0 * v, -0.02 * w], atol=1e-15)
     visc = ViscousField(damping_ns_per_m=3.0, angular_damping_nms_per_rad=0.02)
-    np.testing.assert_allclose(visc.wrench(RNG.normal(size=3), v, None, w), np.r_[-3.0 * v, -0.02 * w], atol=1e-15)
+    np.testing.assert_allclose(visc.wrench(rng.normal(size=3), v, None, w), np.r_[-3.0 * v, -0.02 * w], atol=1e-15)
     assert np.all(FreeSpace().wrench(HOME_CENTROID_M, v, HOME_ROTATION, w) == 0.0)
 
 
 # -------------------------------------------------------------- composite ---
-def test_composite_equals_sum_of_parts():
+def test_composite_equals_sum_of_parts(rng):
     parts = (tilted_wall(), Sphere(), Box(), Spring(), ViscousField())
     comp = Composite(parts)
     added = parts[0] + parts[1] + parts[2] + parts[3] + parts[4]
     assert added.parts == parts and comp == added  # flattened, same order
     assert Composite((Composite(parts[:2]), Composite(parts[2:]))).parts == parts
     for _ in range(200):
-        p, v = HOME_CENTROID_M + RNG.uniform(-0.04, 0.04, 3), RNG.normal(size=3)
-        r, w = random_rotation(RNG), RNG.normal(size=3)
+        p, v = HOME_CENTROID_M + rng.uniform(-0.04, 0.04, 3), rng.normal(size=3)
+        r, w = random_rotation(rng), rng.normal(size=3)
         total = sum(e.wrench(p, v, r, w) for e in parts)
         np.testing.assert_allclose(comp.wrench(p, v, r, w), total, rtol=1e-12, atol=1e-12)
         assert comp.penetration_m(p) == max(e.penetration_m(p) for e in parts)
@@ -259,13 +258,13 @@ def wall_cycle_energy(b, f_hz, a_m, phase, k=2000.0, t_s=1e-3):
 
 @pytest.mark.parametrize("f_hz", [0.5, 2.0, 10.0, 40.0])
 @pytest.mark.parametrize("a_m", [1e-3, 1e-2])
-def test_wall_passivity_sampled_cycle(f_hz, a_m):
+def test_wall_passivity_sampled_cycle(rng, f_hz, a_m):
     k, t_s = 2000.0, 1e-3
     w = 2 * math.pi * f_hz
     bmin = passivity_min_damping(k, t_s)
     v2 = a_m ** 2 * w ** 2 / (4 * f_hz)  # integral of v^2 over the half-cycle in contact
     tol = k * (a_m * w * t_s) ** 2  # contact-onset sampling error ~ K (v T)^2
-    for phase in RNG.uniform(0, 2 * math.pi, 5):
+    for phase in rng.uniform(0, 2 * math.pi, 5):
         e0 = wall_cycle_energy(0.0, f_hz, a_m, phase)
         assert e0 > 0.0  # b = 0: the sampled spring generates energy ...
         assert e0 == pytest.approx(0.5 * k * t_s * v2, rel=0.05 + 2 * (w * t_s) ** 2)  # ... ~ (K T / 2) int v^2
@@ -415,10 +414,14 @@ def test_band_limited_random_spectrum_and_rms():
 def test_band_limited_random_seeding():
     kw = dict(cutoff_hz=2.0, period_s=5.0)
     a = BandLimitedRandom(rng=np.random.default_rng(1), **kw)
-    np.random.seed(0)
-    b = BandLimitedRandom(rng=np.random.default_rng(1), **kw)
-    np.random.seed(99)  # the legacy global RNG plays no part
-    c = BandLimitedRandom(rng=np.random.default_rng(2), **kw)
+    state = np.random.get_state()  # the legacy global generator plays no part; restored so no other test sees it
+    try:
+        np.random.seed(0)
+        b = BandLimitedRandom(rng=np.random.default_rng(1), **kw)
+        np.random.seed(99)
+        c = BandLimitedRandom(rng=np.random.default_rng(2), **kw)
+    finally:
+        np.random.set_state(state)
     xa, xb, xc = band_samples(a), band_samples(b), band_samples(c)
     assert np.array_equal(xa, xb)
     assert np.abs(xa - xc).max() > 0.1
