@@ -62,10 +62,50 @@ def test_noisy_static_pose_error_variance_below_measurement_variance(rng):
             covs.append(f.pose_covariance)
     var_pos, var_ori = np.var(e_pos, axis=0).sum(), np.var(e_ori, axis=0).sum()
     assert var_pos < 0.5 * 3 * s_pos**2 and var_ori < 0.5 * 3 * s_ori**2
-    # the filter's covariance bounds the achieved error: it also covers the accelerations its model
-    # allows but this static truth never makes, so the ratio sits below 1 (about 0.75 here)
+    # The filter's covariance bounds the achieved error: it also covers the accelerations its model
+    # allows but this static truth never makes, so the ratio sits below 1. Its exact value: per axis
+    # the filter is the constant-velocity Kalman filter (state (x, v), F = [[1, T], [0, 1]],
+    # Q = q [[T^3/3, T^2/2], [T^2/2, T]], H = [1 0], R = s^2); with a static truth the error obeys
+    # e_k = A e_{k-1} - K n_k, A = (I - K H) F, so its covariance solves P_true = A P_true A^T + K R K^T,
+    # while the filter reports P+ (Riccati). The ratio P_true[0,0] / P+[0,0] is r*; the sample variance
+    # of N = 2500 correlated samples (3 independent axes) has the standard deviation
+    # sqrt(3 * 2 / N * sum_k gamma_k^2) (gamma_k = [A^k P_true]_00, Gaussian process), so
+    # |ratio - r*| < 4 sd + 0.01 (false alarm ~1e-4; 0.01 covers the gain's transient after 500 steps
+    # and the small-angle linearisation of the orientation block).
     c = np.mean(covs, axis=0)
-    assert 0.4 < var_pos / np.trace(c[:3, :3]) < 1.2 and 0.4 < var_ori / np.trace(c[3:, 3:]) < 1.2
+    n = len(e_pos)
+    for var, block, q, s in ((var_pos, c[:3, :3], 1e-6, s_pos), (var_ori, c[3:, 3:], 1e-3, s_ori)):
+        r_star, sd = _cv_static_ratio(q, s, 0.01, n)
+        assert np.trace(block) / 3 == pytest.approx(_cv_riccati(q, s, 0.01)[0][0, 0], rel=1e-3)
+        assert abs(var / np.trace(block) - r_star) < 4 * sd + 0.01, (var / np.trace(block), r_star, sd)
+
+
+def _cv_riccati(q, s, dt):
+    """Steady-state posterior covariance and gain of the per-axis constant-velocity Kalman filter."""
+    from scipy.linalg import solve_discrete_are
+
+    f = np.array([[1.0, dt], [0.0, 1.0]])
+    qm = q * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+    h = np.array([[1.0, 0.0]])
+    pm = solve_discrete_are(f.T, h.T, qm, np.array([[s * s]]))  # prior covariance
+    k = pm @ h.T / (h @ pm @ h.T + s * s)
+    return (np.eye(2) - k @ h) @ pm, k, f, h
+
+
+def _cv_static_ratio(q, s, dt, n):
+    from scipy.linalg import solve_discrete_lyapunov
+
+    p_plus, k, f, h = _cv_riccati(q, s, dt)
+    a = (np.eye(2) - k @ h) @ f
+    pt = solve_discrete_lyapunov(a, (k * s * s) @ k.T)
+    gam, ak = [], np.eye(2)
+    for _ in range(5000):  # |eig(A)| < 0.99 here: A^5000 is ~1e-22
+        gam.append((ak @ pt)[0, 0])
+        ak = a @ ak
+    gam = np.array(gam)
+    var_of_var = 2.0 / n * (gam[0] ** 2 + 2 * np.sum(gam[1:] ** 2))
+    sd = math.sqrt(3 * var_of_var) / (3 * p_plus[0, 0])  # sum over 3 axes, divided by the trace
+    return pt[0, 0] / p_plus[0, 0], sd
 
 
 def test_encoder_fusion_and_gating(rng):
