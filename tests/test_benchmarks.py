@@ -1,9 +1,11 @@
 """Smoke tests of the ``env``, ``wall`` and ``controllers`` benchmark modes (tiny settings, well under 60 s)."""
 
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 from agents.benchmark.__main__ import main
 from agents.benchmark.traces import energy_balance, step_response
@@ -76,5 +78,18 @@ def test_step_response_metrics():
     sr = step_response(t, y, 0.5, 0.02)
     assert sr["onset_s"] == pytest.approx(0.101, abs=1e-9)
     assert sr["final"] == pytest.approx(1.0, abs=1e-6)
-    assert 0.0 < sr["overshoot_pct"] < 100.0
-    assert 0.1 < sr["settling_time_s"] < 0.3
+    # Analytic values of y = 1 - exp(-s/tau) cos(w s), s = t - 0.1, tau = 0.05 s, w = 40 rad/s:
+    # y' = 0 where tan(w s) = -1 / (w tau), so the first peak is at s* = (pi - atan(1/2)) / 40 = 66.95 ms
+    # with y(s*) - 1 = exp(-s*/tau) cos(atan(1/2)) = 0.23446 (23.446 %). Sampling at 1 ms misses the
+    # peak by at most |y''| dt^2 / 8 ~ 420 * 1e-6 / 8 = 5e-5 (0.005 %); the final window's mean is 1 within
+    # exp(-2.4 / 0.05) ~ 1e-21.
+    s_pk = (math.pi - math.atan(0.5)) / 40.0
+    assert sr["overshoot_pct"] == pytest.approx(100 * math.exp(-s_pk / 0.05) * math.cos(math.atan(0.5)), abs=0.01)
+    assert sr["peak"] == pytest.approx(1 + math.exp(-s_pk / 0.05) * math.cos(math.atan(0.5)), abs=1e-4)
+    # settling: the last time |y - 1| = exp(-s/tau) |cos(w s)| leaves the 2 % band is just after the
+    # n = 2 peak of |cos| (s = (2 pi - atan(1/2)) / 40; the n = 3 peak is already below 0.02);
+    # reported from the onset (0.101 s) to the end of that sample (+1 ms grid rounding)
+    g = lambda s: math.exp(-s / 0.05) * abs(math.cos(40 * s)) - 0.02  # noqa: E731
+    s2 = (2 * math.pi - math.atan(0.5)) / 40.0
+    s_out = brentq(g, s2, (2.5 * math.pi) / 40.0)
+    assert sr["settling_time_s"] == pytest.approx(0.1 + s_out - 0.101, abs=1.5e-3)

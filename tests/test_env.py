@@ -148,13 +148,20 @@ def _estimation_rms(pose_source, seed=0, steps=1500):
 
 
 def test_filtered_and_fused_sources_beat_raw_vision():
-    raw = _estimation_rms("vision")
-    filtered = _estimation_rms("vision_filtered")
-    fused = _estimation_rms("vision_fused")
-    assert filtered < 0.95 * raw, (filtered, raw)
-    # fusing the encoders (1e-4 rad) makes the estimate about as good as forward kinematics:
-    # |J| ~ 0.3 m/rad, so ~3e-5 m per axis at worst
-    assert fused < 1e-4 < raw, (fused, raw)
+    # Three seeds, not one. Measured filtered/raw RMS ratios on seeds 0-3: 0.72, 0.72, 0.69, 0.80
+    # (sd ~0.05 between seeds), so the mean of three has sd ~0.03: mean < 0.85 is ~3 sd above the
+    # expected 0.73, and every single seed < 0.9 (2 sd above the worst seen). The old bound (one
+    # seed, < 0.95) would pass a filter that removes only 5 % of the error.
+    ratios, fused_all = [], []
+    for seed in (0, 1, 2):
+        raw = _estimation_rms("vision", seed)
+        ratios.append(_estimation_rms("vision_filtered", seed) / raw)
+        fused_all.append(_estimation_rms("vision_fused", seed))
+        assert 3e-4 < raw < 2e-3, raw  # the paper's 1-px model: ~1e-4 m per axis rounding, a few axes
+    assert np.mean(ratios) < 0.85 and max(ratios) < 0.9, ratios
+    # fusing the encoders (1e-4 rad each, |J| ~ 0.3 m/rad -> ~3e-5 m per reading) and averaging them at
+    # 1 kHz over the filter's time constant: measured 1.2e-6 - 2.2e-6 m on seeds 0-3; 1e-5 allows 4.5x
+    assert max(fused_all) < 1e-5, fused_all
 
 
 def test_compiled_bookkeeping_matches_the_layout_and_reference_functions():
@@ -192,14 +199,20 @@ def test_compiled_bookkeeping_matches_the_layout_and_reference_functions():
 def test_vision_image_source_end_to_end():
     """Rendered frames -> OpenCV extraction -> estimator inside the loop (real pixels, no mock)."""
     env = MEPaMHapticEnv(pose_source="vision_image", profile="push_into_wall", camera_hz=250.0)
-    env.reset(seed=0)
-    err = []
-    for _ in range(40):
-        *_, term, _, info = env.step(np.zeros(6, np.float32))
-        assert not term and info["estimate_ok"]
-        err.append(info["estimation_error_m"])
-    # 640 x 480 extraction: ~1e-4 m typical (agents.benchmark vision), plus <= 4 ms of hold at ~mm/s
-    assert max(err[8:]) < 1e-3, err
+    for seed in (0, 1):
+        env.reset(seed=seed)
+        err, speed = [], []
+        for _ in range(40):
+            *_, term, _, info = env.step(np.zeros(6, np.float32))
+            assert not term and info["estimate_ok"]
+            err.append(info["estimation_error_m"])
+            speed.append(np.linalg.norm(env.physics.centroid_twist()[:3]))
+        # Budget: the hold (latency 4 ms + period 4 ms) at the measured speed (< 1 mm/s here) is
+        # <= 8e-3 s * max speed < 1e-5 m; the static 640 x 480 extraction error was 1.3e-5 - 2.9e-5 m
+        # on seeds 0 and 1 (fx = 312.5 px: 1 px ~ 0.6 mm at 0.2 m, the sub-pixel fit ~0.02 px). 1e-4 m
+        # is 3x the worst seen plus the hold; the old 1e-3 m would pass a 1.5-px extraction bias.
+        assert max(speed) < 2e-3, max(speed)
+        assert max(err[8:]) < 1e-4 + 8e-3 * max(speed), err
     assert env.source.image is not None and env.source.image.shape == (480, 640, 3)
 
 

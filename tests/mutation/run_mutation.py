@@ -45,7 +45,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 
 # mutated module(s) -> the tests that must kill their mutants
-KIN_TESTS = ["tests/test_kinematics.py", "tests/test_working_mode.py", "tests/test_controller_truth.py"]
+# Fast, sharp tests first: pytest -x stops at the first failure, so a killed mutant costs little.
+KIN_TESTS = ["tests/test_working_mode.py", "tests/test_controller_truth.py", "tests/test_kinematics.py"]
 TARGETS: dict[str, list[str]] = {
     "mepam_env/kinematics/_kernels.py": KIN_TESTS,
     "mepam_env/kinematics/forward.py": KIN_TESTS,
@@ -53,9 +54,9 @@ TARGETS: dict[str, list[str]] = {
     "mepam_env/kinematics/velocity.py": KIN_TESTS,
     "mepam_env/kinematics/home.py": KIN_TESTS,
     "mepam_env/kinematics/workspace.py": KIN_TESTS,
-    "mepam_env/vision/estimator.py": ["tests/test_vision.py", "tests/test_public_api.py"],
-    "mepam_env/vision/_kernels.py": ["tests/test_vision.py", "tests/test_public_api.py"],
-    "mepam_env/control/controller.py": ["tests/test_control.py", "tests/test_controller_truth.py"],
+    "mepam_env/vision/estimator.py": ["tests/test_public_api.py", "tests/test_vision.py"],
+    "mepam_env/vision/_kernels.py": ["tests/test_public_api.py", "tests/test_vision.py"],
+    "mepam_env/control/controller.py": ["tests/test_controller_truth.py", "tests/test_control.py"],
     "mepam_env/env/rewards.py": ["tests/test_reward.py"],
     "mepam_env/haptics/env_base.py": ["tests/test_haptics.py", "tests/test_reward.py"],
     "mepam_env/haptics/contacts.py": ["tests/test_haptics.py", "tests/test_reward.py"],
