@@ -63,7 +63,12 @@ TARGETS: dict[str, list[str]] = {
     "mepam_env/vision/filtering.py": ["tests/test_filtering.py"],
 }
 # too slow without the JIT (tens of seconds each); the rest of each file still runs
-DESELECT = ["tests/test_kinematics.py::test_quartic_roots_agree_with_numerical_solver"]
+DESELECT = ["tests/test_kinematics.py::test_quartic_roots_agree_with_numerical_solver",
+            "tests/test_kinematics.py::test_round_trip_on_1000_workspace_poses"]
+PRELOAD = ("numpy", "scipy.linalg", "scipy.optimize", "scipy.spatial.transform", "numba", "mujoco", "gymnasium",
+           "cv2", "yaml", "pytest", "_pytest.python", "xdist")
+"""Imported once per worker before forking a child per mutant (saves their import time per mutant);
+none of them imports mepam_env, so each child imports the mutated tree fresh."""
 
 BINOP = {ast.Add: ast.Sub, ast.Sub: ast.Add, ast.Mult: ast.Div, ast.Div: ast.Mult, ast.Pow: ast.Mult,
          ast.FloorDiv: ast.Div, ast.Mod: ast.FloorDiv}
@@ -199,13 +204,21 @@ def make_copy(dest: Path) -> None:
         shutil.copy2(ROOT / name, dest / name)
 
 
-def run_tests(workdir: Path, tests: list[str], timeout_s: float) -> tuple[str, float]:
-    env = dict(os.environ, NUMBA_DISABLE_JIT="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"),
-               OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(workdir),
-               PYTHONDONTWRITEBYTECODE="1")
+def _env(workdir: Path) -> dict:
+    return dict(NUMBA_DISABLE_JIT="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"), OMP_NUM_THREADS="1",
+                OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(workdir), PYTHONDONTWRITEBYTECODE="1")
+
+
+def _pytest_args(workdir: Path, tests: list[str]) -> list[str]:
     tests = [t for t in tests if (workdir / t.split("::")[0]).exists()]
-    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:randomly", "-p", "no:cacheprovider",
-           "-p", "no:xdist", "--no-header", "-o", "addopts="] + [a for d in DESELECT for a in ("--deselect", d)] + tests
+    return (["-x", "-q", "-p", "no:randomly", "-p", "no:cacheprovider", "-p", "no:xdist", "--no-header",
+             "-o", "addopts="] + [a for d in DESELECT for a in ("--deselect", d)] + tests)
+
+
+def run_tests(workdir: Path, tests: list[str], timeout_s: float) -> tuple[str, float]:
+    """pytest in a fresh subprocess (baseline) -> (status, seconds)."""
+    env = dict(os.environ, **_env(workdir))
+    cmd = [sys.executable, "-m", "pytest"] + _pytest_args(workdir, tests)
     t0 = time.monotonic()
     try:
         r = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout_s)
@@ -215,9 +228,50 @@ def run_tests(workdir: Path, tests: list[str], timeout_s: float) -> tuple[str, f
     return ("survived" if r.returncode == 0 else "killed" if r.returncode == 1 else f"error{r.returncode}"), dt
 
 
+def run_tests_forked(workdir: Path, tests: list[str], timeout_s: float) -> tuple[str, float]:
+    """pytest.main in a forked child of the preloaded worker -> (status, seconds)."""
+    t0 = time.monotonic()
+    pid = os.fork()
+    if pid == 0:  # child
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 1)
+            os.dup2(devnull, 2)
+            os.environ.update(_env(workdir))
+            os.chdir(workdir)
+            sys.path.insert(0, str(workdir))
+            import pytest
+
+            rc = int(pytest.main(_pytest_args(workdir, tests)))
+        except BaseException:  # noqa: BLE001
+            rc = 99
+        os._exit(rc)
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            break
+        if time.monotonic() - t0 > timeout_s:
+            os.kill(pid, 9)
+            os.waitpid(pid, 0)
+            return "timeout", time.monotonic() - t0
+        time.sleep(0.2)
+    dt = time.monotonic() - t0
+    rc = os.waitstatus_to_exitcode(status)
+    return ("survived" if rc == 0 else "killed" if rc == 1 else f"error{rc}"), dt
+
+
 def worker(args):
     wid, jobs, budget_end, timeout_s, out_path = args
     base = Path(tempfile.mkdtemp(prefix=f"mut{wid}_"))
+    os.environ.update(NUMBA_DISABLE_JIT="1", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
+                      MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    import importlib
+
+    for name in PRELOAD:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            pass
     try:
         make_copy(base)
         results = []
@@ -229,7 +283,7 @@ def worker(args):
             src, applied = mutant_source(ROOT / f, k)
             target.write_text(src)
             try:
-                status, dt = run_tests(base, TARGETS[f], timeout_s)
+                status, dt = run_tests_forked(base, TARGETS[f], timeout_s)
             finally:
                 target.write_text(original)
             rec = dict(file=f, site=k, line=line, col=col, mutation=applied, status=status, seconds=round(dt, 2))
