@@ -112,10 +112,11 @@ def test_window_mean_of_analytic_signals():
     from agents.benchmark.traces import window_mean
 
     t = np.arange(1001) * 1e-3  # 0 .. 1 s
-    # x = t over the last 0.1 s: samples 0.900 .. 1.000 (101 of them), mean 0.95 exactly
-    assert window_mean(t, t, 0.1) == pytest.approx(0.95, abs=1e-12)
+    # the window is (t_end - w, t_end]: w / dt samples (the boundary sample excluded), so for x = t over
+    # the last 0.1 s the samples are 0.901 .. 1.000 (100 of them), mean 0.9505 exactly
+    assert window_mean(t, t, 0.1) == pytest.approx(0.9505, abs=1e-12)
     x = np.stack([np.sin(2 * np.pi * 10 * t), 3.0 + 0 * t], axis=1)
-    m = window_mean(t, x, 0.5)  # 5 full periods plus one sample at sin = 0 (t = 0.5 ... 1.0)
+    m = window_mean(t, x, 0.5)  # 500 samples 0.501 .. 1.000: 5 whole periods of 100 -> discrete mean 0
     np.testing.assert_allclose(m, [0.0, 3.0], atol=1e-12)
 
 
