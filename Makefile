@@ -17,7 +17,7 @@ ifeq ($(filter 0 1,$(PYTEST_WORKERS)),)
 THREAD_CAPS := OMP_NUM_THREADS=$${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1}
 endif
 
-.PHONY: venv run test clean
+.PHONY: venv run test mutation clean
 
 venv: $(STAMP)
 
@@ -37,6 +37,13 @@ run: venv
 
 test: venv
 	MUJOCO_GL=egl $(THREAD_CAPS) $(PY) -m pytest -q -n $(PYTEST_WORKERS) $(PYTEST_ARGS)
+
+# Mutation testing of the core modules (not part of `make test` or CI): a seeded, stratified sample of
+# ast mutants, each run against its module's tests with NUMBA_DISABLE_JIT=1 (tests/mutation/run_mutation.py;
+# results in tests/mutation/results.jsonl and .summary.txt). CPU-heavy: niced, bounded by --budget-s.
+MUTATION_ARGS ?= --workers 2 --max-mutants 320 --budget-s 2400
+mutation: venv
+	nice -n 10 env MUJOCO_GL=egl $(PY) tests/mutation/run_mutation.py $(MUTATION_ARGS) --out tests/mutation/results.jsonl
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache
