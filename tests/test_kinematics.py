@@ -212,6 +212,23 @@ def test_eq1_and_virtual_work(rng, poses):
         assert ok
         np.testing.assert_allclose(tau, jm.J.T @ w, rtol=1e-10, atol=1e-12)
         assert abs(tau @ qd - w @ t) < 1e-10 * (1 + abs(w @ t))  # virtual work
+    # The identities above hold for any J built as solve(J_P, J_S); the independent check is the
+    # twist of FK poses along q(t) = q + qd t by central differences (h = 1e-5 s, |qd| ~ 2.5 rad/s:
+    # truncation h^2/6 times the third derivative ~ 1e-10, FK rounding 1e-13 / 2h ~ 1e-8, so 1e-7 m/s
+    # and rad/s), and virtual work against it: tau . qd = w . t_fd.
+    from scipy.spatial.transform import Rotation
+
+    h = 1e-5
+    for pose in poses[:20]:
+        q = inverse_kinematics(pose, P)
+        qd = rng.normal(size=6)
+        pp, pm = forward_kinematics(q + h * qd, P, near=pose), forward_kinematics(q - h * qd, P, near=pose)
+        t_fd = np.concatenate([(pp.position - pm.position) / (2 * h),
+                               Rotation.from_matrix(pp.rotation @ pm.rotation.T).as_rotvec() / (2 * h)])
+        np.testing.assert_allclose(jacobian_matrices(q, pose, P).J @ qd, t_fd, rtol=0, atol=1e-7)
+        w = rng.normal(size=6)
+        tau, _ = torques_from_wrench(q, pose, w, P)
+        assert abs(tau @ qd - w @ t_fd) < 1e-7 * np.abs(w).sum()
 
 
 def test_serial_singularity_is_refused():

@@ -164,6 +164,10 @@ def test_batch_equals_single(poses):
         if single.ok:
             np.testing.assert_array_equal(single.pose.position, batch.positions[k])
             np.testing.assert_array_equal(single.pose.rotation, batch.rotations[k])
+            # and both equal the independent expectation: noise-free lines of a known pose give that pose
+            # (closed form in float64: ~1e-13 m; tests/test_public_api.py builds such lines by hand)
+            assert np.abs(batch.positions[k] - poses[k].position).max() < 1e-12
+            assert np.abs(batch.rotations[k] - poses[k].rotation).max() < 1e-11
 
 
 def test_near_selects_the_tracked_mode(poses):
