@@ -135,3 +135,26 @@ def test_workspace_sampler_stays_in_its_box():
     assert np.all(np.abs(des).max(axis=0) > 0.5 * np.array(box.euler_half_range_rad))
     again = sample_workspace_poses(np.random.default_rng(34), 40, P, box)
     assert all(np.array_equal(a.position, b.position) for a, b in zip(out, again))  # all randomness from rng
+
+
+@pytest.mark.parametrize("link_m", [0.2, 0.26])
+def test_ik_refuses_exactly_the_poses_whose_sliding_length_leaves_the_link(link_m):
+    """``l_i = r - n_i . B_i`` by hand; IK must raise iff some l_i is outside [0, L] (the arms reach
+    all these poses: they are the default device's workspace, and L does not change the 2R)."""
+    from mepam_env.kinematics import UnreachablePoseError
+
+    short = MEPaMParams(link_length_m=link_m)
+    n_in = n_out = 0
+    for pose in sample_workspace_poses(np.random.default_rng(35), 60, P):
+        b = verts_by_hand(np.asarray(pose.position), np.asarray(pose.rotation), P.platform_side_m)
+        ls = np.array([P.base_radius_m - frames(i, 1.0)[0] @ b[i] for i in range(3)])
+        bad = bool(np.any(ls < -1e-9) or np.any(ls > link_m + 1e-9))
+        if bad:
+            with pytest.raises(UnreachablePoseError, match="sliding length"):
+                inverse_kinematics(pose, short)
+            n_out += 1
+        else:
+            inverse_kinematics(pose, short)
+            n_in += 1
+    # both outcomes occur over the two link lengths (0.2 m: most poses need a longer link)
+    assert n_out >= 5 if link_m < 0.25 else n_in >= 5, (n_in, n_out)
