@@ -46,7 +46,8 @@ ROOT = Path(__file__).resolve().parents[2]
 
 # mutated module(s) -> the tests that must kill their mutants
 # Fast, sharp tests first: pytest -x stops at the first failure, so a killed mutant costs little.
-KIN_TESTS = ["tests/test_working_mode.py", "tests/test_controller_truth.py", "tests/test_kinematics.py"]
+KIN_TESTS = ["tests/test_working_mode.py", "tests/test_kinematics_truth.py", "tests/test_controller_truth.py",
+             "tests/test_kinematics.py"]
 TARGETS: dict[str, list[str]] = {
     "mepam_env/kinematics/_kernels.py": KIN_TESTS,
     "mepam_env/kinematics/forward.py": KIN_TESTS,
@@ -344,8 +345,12 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="mutation_results.jsonl")
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--list", action="store_true", help="print the site counts and exit")
+    ap.add_argument("--rerun", help="re-run the survivors of this results file against the current tests")
     args = ap.parse_args(argv)
     jobs, counts = sample(args.seed, args.max_mutants, args.min_per_file, args.only)
+    if args.rerun:
+        prev = [json.loads(x) for x in Path(args.rerun).read_text().splitlines() if x.strip()]
+        jobs = [(r["file"], r["site"], r["line"], r["col"], r["mutation"]) for r in prev if r["status"] == "survived"]
     if args.list:
         print(json.dumps(counts, indent=1), len(jobs))
         return 0
