@@ -158,3 +158,14 @@ def test_ik_refuses_exactly_the_poses_whose_sliding_length_leaves_the_link(link_
             n_in += 1
     # both outcomes occur over the two link lengths (0.2 m: most poses need a longer link)
     assert n_out >= 5 if link_m < 0.25 else n_in >= 5, (n_in, n_out)
+
+
+def test_workspace_box_with_zero_ranges_pins_those_coordinates():
+    """Half-ranges are validated as >= 0: zero pins the orientation (or the centroid) to home."""
+    box = WorkspaceBox(centroid_half_range_m=(0.01, 0.0, 0.01), euler_half_range_rad=(0.0, 0.0, 0.0))
+    home = home_pose(P)
+    for pose in sample_workspace_poses(np.random.default_rng(36), 5, P, box):
+        np.testing.assert_allclose(pose.rotation, home.rotation, atol=1e-15)
+        assert pose.centroid(P)[1] == pytest.approx(home_centroid(P)[1], abs=1e-15)
+    with pytest.raises(ValueError, match="centroid_half_range_m"):
+        WorkspaceBox(centroid_half_range_m=(0.01, -0.01, 0.01))

@@ -99,3 +99,47 @@ def test_vision_image_source_outside_the_env():
         err = np.linalg.norm(src.pose().position - sim.physics.platform_pose().position)
         assert 0.0 < err < 1e-4, (k, err)  # > 0: the estimate came from the frame, not the reset
     sim.close()
+
+
+def paper_lines_by_hand(lines, width, height):
+    """DESIGN.md section 5, model 2: clip each line to the image rectangle, round its two border
+    points to whole pixels, rebuild the line through them (independent of mepam_env.vision)."""
+    out = np.zeros_like(lines)
+    for idx in np.ndindex(lines.shape[:-1]):
+        a, b, c = lines[idx]
+        pts = []
+        if abs(b) > 1e-15:
+            pts += [(u, -(a * u + c) / b) for u in (0.0, width) if 0.0 <= -(a * u + c) / b <= height]
+        if abs(a) > 1e-15:
+            pts += [(-(b * v + c) / a, v) for v in (0.0, height) if 0.0 <= -(b * v + c) / a <= width]
+        if len(pts) < 2:
+            continue
+        pairs = [(np.hypot(p[0] - q[0], p[1] - q[1]), p, q) for i, p in enumerate(pts) for q in pts[i + 1:]]
+        _, p, q = max(pairs, key=lambda x: x[0])
+        p, q = np.round(p), np.round(q)
+        line = np.cross([p[0], p[1], 1.0], [q[0], q[1], 1.0])
+        out[idx] = line / np.hypot(line[0], line[1])
+    return out
+
+
+def test_vision_source_paper_noise_is_the_one_pixel_model():
+    """VisionPose(noise="paper") must see exactly the paper's rounded lines: its estimate equals the
+    estimator run on the exact lines rounded here by hand (same lines -> same pose, to rounding),
+    and differs from the noise-free pose by the paper's ~1e-4 m."""
+    from mepam_env.vision import estimate_pose_from_lines, leg_edge_lines
+
+    cam = DEFAULT_CAMERA
+    for k, pose in enumerate(sample_workspace_poses(np.random.default_rng(7), 6, P)):
+        src = VisionPose(P, cam, rate_hz=1000.0, latency_s=0.0, noise="paper")
+        src.reset(pose, inverse_kinematics(pose, P), 0.0, np.random.default_rng(0))
+        src.update(1e-3, pose, inverse_kinematics(pose, P))
+        assert src.ok
+        rounded = paper_lines_by_hand(leg_edge_lines(pose, cam, P, noise="none"), cam.width_px, cam.height_px)
+        unit = lambda x: x / np.linalg.norm(x, axis=-1, keepdims=True)  # noqa: E731  (lines have no sign)
+        np.testing.assert_allclose(np.abs(np.einsum("ijk,ijk->ij", unit(src.lines), unit(rounded))), 1.0,
+                                   atol=1e-12)
+        expected = estimate_pose_from_lines(rounded, cam, P, near=pose)
+        assert expected.ok
+        np.testing.assert_allclose(src.vertices, expected.pose.vertices(P), atol=1e-10)
+        err = np.linalg.norm(src.vertices[0] - pose.position)
+        assert 1e-7 < err < 1e-2, (k, err)  # the rounding moved it (paper: ~1e-4 m)

@@ -48,6 +48,7 @@ ROOT = Path(__file__).resolve().parents[2]
 # Fast, sharp tests first: pytest -x stops at the first failure, so a killed mutant costs little.
 KIN_TESTS = ["tests/test_working_mode.py", "tests/test_kinematics_truth.py", "tests/test_controller_truth.py",
              "tests/test_kinematics.py"]
+VISION_SOURCE_TEST = "tests/test_sources_truth.py::test_vision_source_paper_noise_is_the_one_pixel_model"
 TARGETS: dict[str, list[str]] = {
     "mepam_env/kinematics/_kernels.py": KIN_TESTS,
     "mepam_env/kinematics/forward.py": KIN_TESTS,
@@ -55,8 +56,8 @@ TARGETS: dict[str, list[str]] = {
     "mepam_env/kinematics/velocity.py": KIN_TESTS,
     "mepam_env/kinematics/home.py": KIN_TESTS,
     "mepam_env/kinematics/workspace.py": KIN_TESTS,
-    "mepam_env/vision/estimator.py": ["tests/test_public_api.py", "tests/test_vision.py"],
-    "mepam_env/vision/_kernels.py": ["tests/test_public_api.py", "tests/test_vision.py"],
+    "mepam_env/vision/estimator.py": ["tests/test_public_api.py", VISION_SOURCE_TEST, "tests/test_vision.py"],
+    "mepam_env/vision/_kernels.py": ["tests/test_public_api.py", VISION_SOURCE_TEST, "tests/test_vision.py"],
     "mepam_env/control/controller.py": ["tests/test_controller_truth.py", "tests/test_control.py"],
     "mepam_env/env/rewards.py": ["tests/test_reward.py"],
     "mepam_env/haptics/env_base.py": ["tests/test_haptics.py", "tests/test_reward.py"],
