@@ -169,3 +169,17 @@ def test_workspace_box_with_zero_ranges_pins_those_coordinates():
         assert pose.centroid(P)[1] == pytest.approx(home_centroid(P)[1], abs=1e-15)
     with pytest.raises(ValueError, match="centroid_half_range_m"):
         WorkspaceBox(centroid_half_range_m=(0.01, -0.01, 0.01))
+
+
+def test_singular_jacobian_is_a_6x6_zero_matrix():
+    """Fully extended leg 1 (theta_B = theta_A): a serial singularity; J is reported as 6x6 zeros."""
+    from mepam_env.kinematics import jacobian_matrices
+
+    pose = home_pose(P)
+    q = inverse_kinematics(pose, P)
+    q[1] = q[0]
+    jm = jacobian_matrices(q, pose, P)
+    assert not jm.ok and jm.J.shape == (6, 6) and not jm.J.any()
+    assert jm.J_S.shape == (6, 6) and jm.J_P.shape == (6, 6)
+    # J_S's 2x2 block of leg 1 has determinant d1 d2 sin(theta_B - theta_A) = 0 (velocity.py docstring)
+    assert abs(np.linalg.det(jm.J_S[0:2, 0:2])) < 1e-15

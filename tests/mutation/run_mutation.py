@@ -84,10 +84,19 @@ class _Mutator(ast.NodeTransformer):
     def __init__(self, target: int = -1) -> None:
         self.target = target
         self.sites: list[tuple[int, int, str]] = []  # (line, col, description)
+        self.skip: set[int] = set()  # site indices never sampled (decorator arguments: @njit(cache=...))
+        self._deco: set[int] = set()
         self.applied: str | None = None
+
+    def visit_FunctionDef(self, node):
+        for d in node.decorator_list:  # same traversal (site numbers unchanged); only flagged
+            self._deco.update(id(x) for x in ast.walk(d))
+        return self.generic_visit(node)
 
     def _site(self, node, desc) -> bool:
         k = len(self.sites)
+        if id(node) in self._deco:
+            self.skip.add(k)
         self.sites.append((getattr(node, "lineno", 0), getattr(node, "col_offset", 0), desc))
         if k == self.target:
             self.applied = desc
@@ -162,9 +171,11 @@ class _Mutator(ast.NodeTransformer):
 
 
 def sites(path: Path) -> list[tuple[int, int, str]]:
+    """Mutation sites of a file; decorator arguments (equivalent by construction: numba's ``cache``
+    flag) are returned as None so that the numbering stays that of the traversal."""
     m = _Mutator()
     m.visit(ast.parse(path.read_text()))
-    return m.sites
+    return [None if k in m.skip else s for k, s in enumerate(m.sites)]
 
 
 def mutant_source(path: Path, k: int) -> tuple[str, str]:
@@ -188,14 +199,15 @@ def sample(seed: int, max_mutants: int, min_per_file: int, only: list[str] | Non
     """Stratified (per file, proportional) random sample of (file, site index, line, col, desc)."""
     rng = random.Random(seed)
     per = {f: sites(ROOT / f) for f in TARGETS if (ROOT / f).exists() and (not only or f in only)}
-    total = sum(len(s) for s in per.values())
+    valid = {f: [k for k, x in enumerate(s) if x is not None] for f, s in per.items()}
+    total = sum(len(v) for v in valid.values())
     out = []
-    for f, s in per.items():
-        n = min(len(s), max(min_per_file, round(max_mutants * len(s) / max(total, 1))))
-        for k in sorted(rng.sample(range(len(s)), n)):
-            out.append((f, k, *s[k]))
+    for f, ks in valid.items():
+        n = min(len(ks), max(min_per_file, round(max_mutants * len(ks) / max(total, 1))))
+        for k in sorted(rng.sample(ks, n)):
+            out.append((f, k, *per[f][k]))
     rng.shuffle(out)  # interleave files so an early stop keeps the strata balanced
-    return out, {f: len(s) for f, s in per.items()}
+    return out, {f: len(v) for f, v in valid.items()}
 
 
 def make_copy(dest: Path) -> None:
