@@ -182,3 +182,28 @@ def test_env_accepts_reward_dict_and_rejects_bad_one():
     assert MEPaMHapticEnv(reward=CFG, pose_source="oracle").reward_config == RewardConfig(**CFG)
     with pytest.raises(ValueError, match="force_scale_n"):
         MEPaMHapticEnv(reward=dict(force_scale_n=-1.0), pose_source="oracle")
+
+
+def test_terms_property_any_vectors():
+    """Property (hypothesis, derandomized so runs are reproducible): the terms equal the hand formula
+    for any finite wrenches, actions and positive configs (relative 1e-12: a few squares summed)."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+    from hypothesis.extra.numpy import arrays
+
+    vec = arrays(np.float64, 6, elements=st.floats(-50, 50, allow_nan=False, width=64))
+    pos = st.floats(1e-3, 1e3)
+
+    @settings(max_examples=100, deadline=None, derandomize=True, database=None)
+    @given(felt=vec, ideal=vec, a=vec, w_t=pos, w_a=pos, fs=pos, ms=pos)
+    def check(felt, ideal, a, w_t, w_a, fs, ms):
+        cfg = dict(w_transparency=w_t, w_action=w_a, force_scale_n=fs, moment_scale_nm=ms)
+        t = RewardConfig(**cfg).terms(felt, ideal, a)
+        rt, ra, fe, me = reward_by_hand(felt, ideal, a, cfg)
+        assert t["reward_transparency"] == pytest.approx(rt, rel=1e-12, abs=1e-300)
+        assert t["reward_action"] == pytest.approx(ra, rel=1e-12, abs=1e-300)
+        assert t["force_error_n"] == pytest.approx(fe, rel=1e-12, abs=1e-300)
+        assert t["moment_error_nm"] == pytest.approx(me, rel=1e-12, abs=1e-300)
+        assert t["reward"] <= 0.0
+
+    check()
