@@ -178,6 +178,12 @@ def sites(path: Path) -> list[tuple[int, int, str]]:
     return [None if k in m.skip else s for k, s in enumerate(m.sites)]
 
 
+def _Mutator_site(path: Path, k: int):
+    m = _Mutator()
+    m.visit(ast.parse(path.read_text()))
+    return m.sites[k]
+
+
 def mutant_source(path: Path, k: int) -> tuple[str, str]:
     m = _Mutator(k)
     tree = m.visit(ast.parse(path.read_text()))
@@ -195,10 +201,25 @@ def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     return (c - h, c + h)
 
 
-def sample(seed: int, max_mutants: int, min_per_file: int, only: list[str] | None):
-    """Stratified (per file, proportional) random sample of (file, site index, line, col, desc)."""
+def sample(seed: int, max_mutants: int, min_per_file: int, only: list[str] | None, decorators: bool = False):
+    """Stratified (per file, proportional) random sample of (file, site index, line, col, desc).
+
+    ``decorators=True`` keeps decorator sites in the population (the sampling of the first recorded
+    run, tests/mutation/results.jsonl, which predates their exclusion)."""
     rng = random.Random(seed)
     per = {f: sites(ROOT / f) for f in TARGETS if (ROOT / f).exists() and (not only or f in only)}
+    if decorators:
+        per = {f: [x if x is not None else _Mutator_site(ROOT / f, k) for k, x in enumerate(s)]
+               for f, s in per.items()}
+        valid = {f: list(range(len(s))) for f, s in per.items()}
+        total = sum(len(v) for v in valid.values())
+        out = []
+        for f, s in per.items():
+            n = min(len(s), max(min_per_file, round(max_mutants * len(s) / max(total, 1))))
+            for k in sorted(rng.sample(range(len(s)), n)):
+                out.append((f, k, *s[k]))
+        rng.shuffle(out)
+        return out, {f: len(v) for f, v in valid.items()}
     valid = {f: [k for k, x in enumerate(s) if x is not None] for f, s in per.items()}
     total = sum(len(v) for v in valid.values())
     out = []
@@ -359,8 +380,29 @@ def main(argv=None) -> int:
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--list", action="store_true", help="print the site counts and exit")
     ap.add_argument("--rerun", help="re-run the survivors of this results file against the current tests")
+    ap.add_argument("--skip-done", nargs="*", default=[], help="results files whose mutants are not run again")
+    ap.add_argument("--summarize", nargs="*", help="only print the summary of these results files (the last "
+                                                  "record of a mutant wins, so a rerun overrides)")
+    ap.add_argument("--decorators", action="store_true",
+                    help="sample decorator sites too (reproduces the sample of the first recorded run)")
     args = ap.parse_args(argv)
-    jobs, counts = sample(args.seed, args.max_mutants, args.min_per_file, args.only)
+    jobs, counts = sample(args.seed, args.max_mutants, args.min_per_file, args.only, args.decorators)
+    if args.summarize:
+        recs = {}
+        for fn in args.summarize:
+            for x in Path(fn).read_text().splitlines():
+                if x.strip():
+                    r = json.loads(x)
+                    recs[(r["file"], r["site"])] = r
+        print(summarize(list(recs.values()), counts, 0.0, len(jobs)))
+        return 0
+    done = set()
+    for fn in args.skip_done:
+        for x in Path(fn).read_text().splitlines():
+            if x.strip():
+                r = json.loads(x)
+                done.add((r["file"], r["site"]))
+    jobs = [j for j in jobs if (j[0], j[1]) not in done]
     if args.rerun:
         prev = [json.loads(x) for x in Path(args.rerun).read_text().splitlines() if x.strip()]
         jobs = [(r["file"], r["site"], r["line"], r["col"], r["mutation"]) for r in prev if r["status"] == "survived"]
