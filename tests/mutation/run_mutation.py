@@ -383,6 +383,7 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-done", nargs="*", default=[], help="results files whose mutants are not run again")
     ap.add_argument("--summarize", nargs="*", help="only print the summary of these results files (the last "
                                                   "record of a mutant wins, so a rerun overrides)")
+    ap.add_argument("--reverse", action="store_true", help="run the sampled mutants from the end")
     ap.add_argument("--decorators", action="store_true",
                     help="sample decorator sites too (reproduces the sample of the first recorded run)")
     args = ap.parse_args(argv)
@@ -403,6 +404,8 @@ def main(argv=None) -> int:
                 r = json.loads(x)
                 done.add((r["file"], r["site"]))
     jobs = [j for j in jobs if (j[0], j[1]) not in done]
+    if args.reverse:  # e.g. a continuation while another run still works through the front of the list
+        jobs = jobs[::-1]
     if args.rerun:
         prev = [json.loads(x) for x in Path(args.rerun).read_text().splitlines() if x.strip()]
         jobs = [(r["file"], r["site"], r["line"], r["col"], r["mutation"]) for r in prev if r["status"] == "survived"]
