@@ -17,7 +17,7 @@ ifeq ($(filter 0 1,$(PYTEST_WORKERS)),)
 THREAD_CAPS := OMP_NUM_THREADS=$${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1}
 endif
 
-.PHONY: venv run test mutation clean
+.PHONY: venv run test test-shuffled mutation clean
 
 venv: $(STAMP)
 
@@ -35,8 +35,15 @@ run: venv
 	MUJOCO_GL=egl $(PY) -m agents.benchmark pose --quick
 	MUJOCO_GL=egl $(PY) -m agents.benchmark controllers --quick
 
+# In file order by default (-p no:randomly), so a CI run is reproducible; `make test-shuffled SEED=N`
+# runs the same suite in pytest-randomly's order N (the suite passes in any order: each test seeds
+# its own generators).
+SEED ?= 1
 test: venv
-	MUJOCO_GL=egl $(THREAD_CAPS) $(PY) -m pytest -q -n $(PYTEST_WORKERS) $(PYTEST_ARGS)
+	MUJOCO_GL=egl $(THREAD_CAPS) $(PY) -m pytest -q -n $(PYTEST_WORKERS) -p no:randomly $(PYTEST_ARGS)
+
+test-shuffled: venv
+	MUJOCO_GL=egl $(THREAD_CAPS) $(PY) -m pytest -q -n $(PYTEST_WORKERS) -p randomly --randomly-seed=$(SEED) $(PYTEST_ARGS)
 
 # Mutation testing of the core modules (not part of `make test` or CI): a seeded, stratified sample of
 # ast mutants, each run against its module's tests with NUMBA_DISABLE_JIT=1 (tests/mutation/run_mutation.py;

@@ -20,8 +20,8 @@ every kernel). This runner does exactly that:
   score ``killed / (killed + survived)`` and its 95 % Wilson interval (timeouts count as
   killed and are reported separately).
 
-Paths are today's (before the vision refactor moves ``vision/estimator*.py`` and
-``_kernels.py`` into subfolders): update ``TARGETS`` when they move.
+Paths follow the layout after the vision refactor (``vision/closed_form/``, ``control/pose_filter.py``);
+the first recorded run (results*.jsonl) sampled the same code at its pre-refactor paths.
 """
 
 from __future__ import annotations
@@ -56,13 +56,15 @@ TARGETS: dict[str, list[str]] = {
     "mepam_env/kinematics/velocity.py": KIN_TESTS,
     "mepam_env/kinematics/home.py": KIN_TESTS,
     "mepam_env/kinematics/workspace.py": KIN_TESTS,
-    "mepam_env/vision/estimator.py": ["tests/test_public_api.py", VISION_SOURCE_TEST, "tests/test_vision.py"],
-    "mepam_env/vision/_kernels.py": ["tests/test_public_api.py", VISION_SOURCE_TEST, "tests/test_vision.py"],
+    "mepam_env/vision/closed_form/line_estimator.py": ["tests/test_public_api.py", VISION_SOURCE_TEST,
+                                                       "tests/test_vision.py"],
+    "mepam_env/vision/closed_form/_kernels.py": ["tests/test_public_api.py", VISION_SOURCE_TEST, "tests/test_vision.py"],
+    "mepam_env/vision/_cylinder_kernels.py": ["tests/test_public_api.py", VISION_SOURCE_TEST, "tests/test_vision.py"],
     "mepam_env/control/controller.py": ["tests/test_controller_truth.py", "tests/test_control.py"],
     "mepam_env/env/rewards.py": ["tests/test_reward.py"],
     "mepam_env/haptics/env_base.py": ["tests/test_haptics.py", "tests/test_reward.py"],
     "mepam_env/haptics/contacts.py": ["tests/test_haptics.py", "tests/test_reward.py"],
-    "mepam_env/vision/filtering.py": ["tests/test_filtering.py"],
+    "mepam_env/control/pose_filter.py": ["tests/test_filtering.py"],
 }
 # too slow without the JIT (tens of seconds each); the rest of each file still runs
 DESELECT = ["tests/test_kinematics.py::test_quartic_roots_agree_with_numerical_solver",
