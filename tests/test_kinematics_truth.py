@@ -178,7 +178,7 @@ def test_singular_jacobian_is_a_6x6_zero_matrix():
     pose = home_pose(P)
     q = inverse_kinematics(pose, P)
     q[1] = q[0]
-    jm = jacobian_matrices(q, pose, P)
+    jm = jacobian_matrices(q, pose, P, check_pose=False)  # q and pose disagree on purpose (leg 1 moved)
     assert not jm.ok and jm.J.shape == (6, 6) and not jm.J.any()
     assert jm.J_S.shape == (6, 6) and jm.J_P.shape == (6, 6)
     # J_S's 2x2 block of leg 1 has determinant d1 d2 sin(theta_B - theta_A) = 0 (velocity.py docstring)
