@@ -6,8 +6,10 @@ Tolerances, and why (measured by ``python -m agents.benchmark vision``, 50 poses
   to 1/4 px. Slanted edges (legs 2 and 3 with the default camera) average it out:
   measured <= 0.004 px (2048 x 1536) and <= 0.011 px (640 x 480) at the segment
   ends; bound here 0.02 px. Axis-parallel edges (leg 1, always horizontal with
-  the default camera) keep it: +-1/8 px, bound 0.13 px; refined with the leg's
-  rounded end they are measured at <= 0.05 px (bound 0.06 px).
+  v0's unrolled camera ``PinholeCamera(roll_rad=0.0)``; the default camera is
+  rolled 7.5 deg so that no edge is axis-parallel) keep it: +-1/8 px, bound
+  0.13 px; refined with the leg's rounded end they are measured at <= 0.05 px
+  (bound 0.06 px).
 * Pose: per pose, the first-order worst case of those line bounds through the
   estimator, ``sum_k |d p / d c_k| bound_k`` (the line offsets c_k moved one at a
   time), times 1.5 for the linearisation. Pose errors vary 100x across the
@@ -54,6 +56,14 @@ POSES = sample_workspace_poses(np.random.default_rng(0), 50)  # the benchmark's 
 @pytest.fixture(scope="module")
 def sim() -> MEPaMSim:
     s = MEPaMSim()
+    yield s
+    s.close()
+
+
+@pytest.fixture(scope="module")
+def sim_v0() -> MEPaMSim:
+    """v0's unrolled camera: leg 1's edges are horizontal (the leg-end refinement's case)."""
+    s = MEPaMSim(camera=PinholeCamera(roll_rad=0.0))
     yield s
     s.close()
 
@@ -116,9 +126,17 @@ def test_rendered_640_recovers_pose(sim, k):
     _check_frame(sim, POSES[k], 640, 480)
 
 
+def test_default_camera_has_no_axis_parallel_edge(sim):
+    for pose in POSES[:4]:
+        img, cam = _frame(sim, pose, 640, 480)
+        ext = extract_leg_lines(img, cam)
+        assert ext.ok and not ext.cap_points.any()
+        assert np.all(_line_bounds(ext) == SLANTED_PX)  # no segment within 2 px of a grid direction
+
+
 @pytest.mark.parametrize("k", [2, 4])
-def test_rendered_2048_with_leg_end_refinement(sim, k):
-    ext, e_pos = _check_frame(sim, POSES[k], 2048, 1536)
+def test_rendered_2048_with_leg_end_refinement(sim_v0, k):
+    ext, e_pos = _check_frame(sim_v0, POSES[k], 2048, 1536)
     assert ext.cap_points[0] >= DEFAULT_SETTINGS.cap_min_points  # leg 1's rounded end is in view here
     assert e_pos < 5e-5
 

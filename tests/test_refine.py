@@ -68,7 +68,7 @@ def test_edge_jacobian_matches_central_differences(poses):
         jtj, r = np.empty((6, 6)), np.empty(18)
         kinv = np.linalg.inv(CAM.K)
         assert RK.information(obs.weights, pose.position, pose.rotation, P.geometry_vector(), kinv,
-                              CAM.rotation, CAM.position_m, jtj, r) == RK.OK
+                              CAM.camera_to_f0, CAM.position_m, jtj, r) == RK.OK
         scale = np.sqrt(np.outer(np.diag(jtj), np.diag(jtj)))  # compare entries as correlations
         assert np.abs((jtj - jm.T @ jm) / scale).max() < 1e-7
 
@@ -103,15 +103,18 @@ def test_compressed_observations_are_exact_quadratic_forms(poses, rng):
 
 
 def test_refined_estimator_beats_the_closed_form(poses, rng):
+    # MSE ratio measured at 0.21-0.31 over 200 poses; 4 draws per pose keep the 48-sample ratio
+    # of this test well below 0.5 (one draw per pose gave 0.63 with this seed)
     err_cf, err_rf = [], []
     for pose in poses:
-        lines = leg_edge_lines(pose, noise=("gaussian", 1.0), rng=rng)
-        cf = estimate_pose_from_lines(lines)
-        rf = estimate_pose_from_lines(lines, method="refined")
-        assert cf.ok and rf.ok and rf.reason == "ok"
-        err_cf.append(cf.pose.error_to(pose))
-        err_rf.append(rf.pose.error_to(pose))
-        np.testing.assert_allclose(rf.points, leg_points(inverse_kinematics(rf.pose), P), atol=1e-12)
+        for _ in range(4):
+            lines = leg_edge_lines(pose, noise=("gaussian", 1.0), rng=rng)
+            cf = estimate_pose_from_lines(lines)
+            rf = estimate_pose_from_lines(lines, method="refined")
+            assert cf.ok and rf.ok and rf.reason == "ok"
+            err_cf.append(cf.pose.error_to(pose))
+            err_rf.append(rf.pose.error_to(pose))
+            np.testing.assert_allclose(rf.points, leg_points(inverse_kinematics(rf.pose), P), atol=1e-12)
     assert np.mean(np.square(err_rf), 0)[0] < 0.5 * np.mean(np.square(err_cf), 0)[0]
     assert np.mean(np.square(err_rf), 0)[1] < 0.5 * np.mean(np.square(err_cf), 0)[1]
     exact = estimate_pose_from_lines(leg_edge_lines(poses[0]), method="refined")

@@ -267,12 +267,18 @@ def test_leg_camera_matches_pinhole():
     mujoco.mj_forward(m, d)
     c = m.camera("leg_camera")
     assert np.allclose(d.cam_xpos[c.id], cam.position_m)
-    assert np.allclose(d.cam_xmat[c.id].reshape(3, 3), cam.rotation @ np.diag([1, -1, -1]))
+    assert np.allclose(d.cam_xmat[c.id].reshape(3, 3), cam.camera_to_f0 @ np.diag([1, -1, -1]))
     assert tuple(m.cam_resolution[c.id]) == (cam.width_px, cam.height_px)
     assert np.allclose(m.cam_intrinsic[c.id], [1000.0, 1000.0, 1024 - 1000.3, 768 - 790.7], atol=1e-3)
     d0 = mujoco.MjData(m0 := build_model())
     mujoco.mj_forward(m0, d0)
-    assert np.allclose(d0.cam_xpos[0], 0) and np.allclose(d0.cam_xmat[0].reshape(3, 3), np.diag([1, -1, -1]))
+    roll = PinholeCamera().roll_rad  # the default camera: at F0's origin, rolled about its optical axis
+    c0, s0 = math.cos(roll), math.sin(roll)
+    rolled = np.array([[c0, -s0, 0.0], [s0, c0, 0.0], [0.0, 0.0, 1.0]]) @ np.diag([1, -1, -1])
+    assert np.allclose(d0.cam_xpos[0], 0) and np.allclose(d0.cam_xmat[0].reshape(3, 3), rolled)
+    d1 = mujoco.MjData(m1 := build_model(camera=PinholeCamera(roll_rad=0.0)))  # v0's camera frame = F0
+    mujoco.mj_forward(m1, d1)
+    assert np.allclose(d1.cam_xmat[0].reshape(3, 3), np.diag([1, -1, -1]))
 
 
 def _marker_sim(cam: PinholeCamera, points: np.ndarray, radius: float) -> MEPaMSim:
@@ -282,7 +288,7 @@ def _marker_sim(cam: PinholeCamera, points: np.ndarray, radius: float) -> MEPaMS
             g.group = 5
         for k, p in enumerate(points):
             g = spec.worldbody.add_geom(name=f"marker{k}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                                        size=[radius, 1e-5, 0.0], pos=p, quat=mat2quat(cam.rotation))
+                                        size=[radius, 1e-5, 0.0], pos=p, quat=mat2quat(cam.camera_to_f0))
             g.contype = g.conaffinity = 0
             g.material = "marker"
             g.rgba = [1.0, 0.0, 0.0, 1.0]
@@ -343,7 +349,7 @@ def test_leg_edges_are_unbiased(sim):
                 + img[y0 + 1, x0] * (1 - fx) * fy + img[y0 + 1, x0 + 1] * fx * fy)
 
     for i in range(3):
-        p, u = cam.to_camera(a[i]), y[i] @ cam.rotation
+        p, u = cam.to_camera(a[i]), y[i] @ cam.camera_to_f0
         e1 = np.cross(u, p)
         e1 /= np.linalg.norm(e1)
         e2 = np.cross(u, e1)

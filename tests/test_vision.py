@@ -30,6 +30,7 @@ def clip_line_to_image(line, width, height):
 
 P = MEPaMParams()
 CAM = PinholeCamera()
+CAM0 = PinholeCamera(roll_rad=0.0)  # camera frame = F0: for formulas checked in the camera frame
 R = P.leg_radius_m
 
 
@@ -52,7 +53,7 @@ def random_axis(rng):
 def test_edges_satisfy_eqs_10_to_12_and_eq_9(rng):
     for _ in range(200):
         point, u = random_axis(rng)
-        _, hh, h = axis_plucker(point, u, CAM)
+        _, hh, h = axis_plucker(point, u, CAM0)
         n = np.empty((2, 3))
         assert VK.axis_to_edge_normals(u, h * hh, R, n)
         for t in rng.uniform(-1, 1, 3):
@@ -67,7 +68,7 @@ def test_edges_satisfy_eqs_10_to_12_and_eq_9(rng):
 def test_corrected_eq_14_gives_the_nearest_point_and_the_papers_sign_does_not(rng):
     for _ in range(200):
         point, u = random_axis(rng)
-        _, hh, h = axis_plucker(point, u, CAM)
+        _, hh, h = axis_plucker(point, u, CAM0)
         n = np.empty((2, 3))
         VK.axis_to_edge_normals(u, h * hh, R, n)
         nearest = point - (point @ u) * u  # projection of the camera centre on the axis
@@ -86,11 +87,11 @@ def test_axis_edges_axis_round_trip(rng):
         point, u = random_axis(rng)
         if u[2] < 0:
             u = -u
-        _, hh, h = axis_plucker(point, u, CAM)
+        _, hh, h = axis_plucker(point, u, CAM0)
         n = np.empty((2, 3))
         VK.axis_to_edge_normals(u, h * hh, R, n)
-        lines = normal_to_pixel_line(n, CAM)
-        c1, c2 = pixel_line_to_normal(lines, CAM)  # eq. (6), both ways
+        lines = normal_to_pixel_line(n, CAM0)
+        c1, c2 = pixel_line_to_normal(lines, CAM0)  # eq. (6), both ways
         sign = rng.choice([-1.0, 1.0], 2)
         u_out, d_out = np.empty(3), np.empty(3)
         order = rng.permutation(2)
@@ -104,7 +105,7 @@ def test_eq_6_pixel_lines_contain_the_projected_points(poses):
     for pose in poses[:50]:
         lines = leg_edge_lines(pose, CAM, P)
         a, y = leg_axes(pose, P)
-        n_world = edge_normals(pose, CAM, P) @ CAM.rotation.T
+        n_world = edge_normals(pose, CAM, P) @ CAM.camera_to_f0.T
         for i in range(3):
             for j in range(2):
                 for t in (0.0, 0.1, 0.3):
@@ -246,3 +247,44 @@ def test_camera_scaled_keeps_rays():
     np.testing.assert_allclose(uv_s, uv * [640 / 2048, 480 / 1536], atol=1e-12)
     with pytest.raises(ValueError, match="fx_px"):
         PinholeCamera(fx_px=-1.0)
+
+
+def test_camera_roll_about_the_optical_axis():
+    from mepam_env.vision.camera import DEFAULT_ROLL_RAD
+    assert CAM.roll_rad == DEFAULT_ROLL_RAD and 0.0 < DEFAULT_ROLL_RAD < math.pi / 4
+    c, s = math.cos(CAM.roll_rad), math.sin(CAM.roll_rad)
+    np.testing.assert_allclose(CAM.camera_to_f0, [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], atol=1e-15)
+    v0 = PinholeCamera(roll_rad=0.0)
+    assert v0.is_default_pose and not CAM.is_default_pose
+    # the roll keeps the optical axis: a point on it stays at the principal point; others turn by -roll
+    uv, _ = CAM.project([0.0, 0.0, 0.3])
+    np.testing.assert_allclose(uv, [CAM.cx_px, CAM.cy_px], atol=1e-12)
+    d = CAM.project([0.05, 0.0, 0.3])[0] - [CAM.cx_px, CAM.cy_px]
+    assert math.atan2(d[1], d[0]) == pytest.approx(-CAM.roll_rad, abs=1e-12)
+    # the mount rotation applies first, the roll about the mounted camera's own z after it
+    tilted = CAM.with_pose([0.01, 0.0, 0.0], rotation_zyx(0.2, 0.1, -0.1))
+    assert tilted.roll_rad == CAM.roll_rad and CAM.scaled(640, 480).roll_rad == CAM.roll_rad
+    np.testing.assert_allclose(tilted.camera_to_f0[:, 2], tilted.rotation[:, 2], atol=1e-15)
+    assert CAM.with_roll(0.0).is_default_pose
+    for bad in (math.nan, 4.0, True, "0.1"):
+        with pytest.raises(ValueError, match="roll_rad"):
+            PinholeCamera(roll_rad=bad)
+
+
+def test_paper_reproduction_is_unaffected_by_the_roll(poses):
+    """Noise-free lines stay exact and the paper's 1-px model keeps its error with the rolled camera.
+
+    The paper model rounds border points, a deterministic function of the pose and the roll: the
+    median over 300 poses moves only by its sampling spread (bootstrap standard error 5.3 % of the
+    median here), so the two medians agree within 25 % (~4.5 sigma) and stay near ~5e-4 m.
+    """
+    med = {}
+    for cam in (PinholeCamera(roll_rad=0.0), CAM):
+        worst, err = 0.0, []
+        for pose in poses:
+            worst = max(worst, estimate_pose_from_lines(leg_edge_lines(pose, cam, P), cam, P).pose.error_to(pose)[0])
+            err.append(estimate_pose_from_lines(leg_edge_lines(pose, cam, P, noise="paper"), cam, P).pose.error_to(pose)[0])
+        assert worst < 1e-12
+        med[cam.roll_rad] = float(np.median(err))
+    assert 0.8 < med[CAM.roll_rad] / med[0.0] < 1.25, med
+    assert 3e-4 < med[CAM.roll_rad] < 7e-4, med

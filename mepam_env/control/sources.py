@@ -72,7 +72,7 @@ class PoseSource:
         self.vertices[:] = vertices
         self.rotation[:] = rotation
         if plucker is None:
-            axes_plucker(self.vertices[0], self.rotation, self._g, self.camera.rotation, self.camera.position_m,
+            axes_plucker(self.vertices[0], self.rotation, self._g, self.camera.camera_to_f0, self.camera.position_m,
                          self.plucker)
         else:
             self.plucker[:] = plucker

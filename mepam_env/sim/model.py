@@ -592,7 +592,7 @@ def _add_hand(s: mujoco.MjSpec, p: MEPaMParams, h: HandParams, o: SimOptions, pl
 def mujoco_camera_rotation(camera: PinholeCamera) -> np.ndarray:
     """MuJoCo camera frame in F0 for a PinholeCamera: MuJoCo looks along its -z with
     image-up +y, the pinhole has z forward and y down, so ``R_mj = R_cam diag(1, -1, -1)``."""
-    return camera.rotation @ np.diag([1.0, -1.0, -1.0])
+    return camera.camera_to_f0 @ np.diag([1.0, -1.0, -1.0])
 
 
 def add_leg_camera(s: mujoco.MjSpec, camera: PinholeCamera, name: str = "leg_camera"):
@@ -607,9 +607,9 @@ def add_leg_camera(s: mujoco.MjSpec, camera: PinholeCamera, name: str = "leg_cam
     ``principal_pixel = (W/2 - c_x, H/2 - c_y)``; the default ``(1024, 768)`` of a
     2048 x 1536 image gives ``(0, 0)``. Checked by rendering markers in the tests.
     """
-    behind = camera.position_m - 0.013 * camera.rotation[:, 2]  # housing behind the lens, out of view
+    behind = camera.position_m - 0.013 * camera.camera_to_f0[:, 2]  # housing behind the lens, out of view
     _geom(s.worldbody, f"{name}_housing", mujoco.mjtGeom.mjGEOM_BOX, [0.015, 0.012, 0.012], "base", pos=behind,
-          quat=mat2quat(camera.rotation))
+          quat=mat2quat(camera.camera_to_f0))
     c = s.worldbody.add_camera(name=name)
     c.pos = np.asarray(camera.position_m, dtype=float)
     c.quat = mat2quat(mujoco_camera_rotation(camera))

@@ -39,7 +39,7 @@ def leg_axes(pose: Pose, params: MEPaMParams | None = None) -> tuple[np.ndarray,
 def axis_plucker(point_m, direction, camera: PinholeCamera) -> tuple[np.ndarray, np.ndarray, float]:
     """Binormalised Plücker coordinates ``(u, h_hat, h)`` of a line in the camera frame."""
     pc = camera.to_camera(point_m)
-    u = np.asarray(direction, dtype=float) @ camera.rotation
+    u = np.asarray(direction, dtype=float) @ camera.camera_to_f0
     u = u / np.linalg.norm(u)
     m = np.cross(pc, u)
     h = float(np.linalg.norm(m))
@@ -64,7 +64,7 @@ def exact_edge_lines(pose: Pose, camera: PinholeCamera | None = None, params: ME
     cam = camera or DEFAULT_CAMERA
     p = params or DEFAULT_PARAMS
     out = np.empty((3, 2, 3))
-    if not CYK.edge_lines_from_pose(pose.position, pose.rotation, p.geometry_vector(), cam.K, cam.rotation,
+    if not CYK.edge_lines_from_pose(pose.position, pose.rotation, p.geometry_vector(), cam.K, cam.camera_to_f0,
                                    cam.position_m, out):
         raise ValueError("camera centre inside a leg's cylinder: no silhouette edges")
     return out
@@ -76,7 +76,7 @@ def edge_segments_px(pose: Pose, camera: PinholeCamera | None = None, params: ME
     cam = camera or DEFAULT_CAMERA
     p = params or DEFAULT_PARAMS
     a, y = leg_axes(pose, p)
-    n_world = edge_normals(pose, cam, p) @ cam.rotation.T
+    n_world = edge_normals(pose, cam, p) @ cam.camera_to_f0.T
     ends = np.stack([a, a + p.link_length_m * y], axis=1)  # (3, 2 ends, 3)
     pts = ends[:, None, :, :] + p.leg_radius_m * n_world[:, :, None, :]  # (3, 2 edges, 2 ends, 3)
     uv, _ = cam.project(pts)

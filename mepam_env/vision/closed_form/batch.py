@@ -29,7 +29,7 @@ def estimate_poses_from_lines(
     a = np.zeros((n, 3, 3))
     pl = np.zeros((n, 3, 7))
     status = np.zeros(n, dtype=np.int64)
-    CFK.estimate_batch(arr, cam.K, cam.rotation, cam.position_m, p.geometry_vector(), home_vertices(p), b, rot, a, pl,
+    CFK.estimate_batch(arr, cam.K, cam.camera_to_f0, cam.position_m, p.geometry_vector(), home_vertices(p), b, rot, a, pl,
                        status)
     ok = status == CFK.OK
     for x in (b, rot, a):

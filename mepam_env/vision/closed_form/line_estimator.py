@@ -66,7 +66,7 @@ class LineEstimator:
             if self._home is None:
                 self._home = home_vertices(self.params)
             near_b = self._home
-        status, n = CFK.estimate(as_lines(lines), cam.K, cam.rotation, cam.position_m, self._g, near_b, use_near,
+        status, n = CFK.estimate(as_lines(lines), cam.K, cam.camera_to_f0, cam.position_m, self._g, near_b, use_near,
                                  self.vertices, self.rotation, self.points, self.plucker)
         self.status, self.n_modes = int(status), int(n)
         return self.status

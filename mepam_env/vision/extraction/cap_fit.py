@@ -161,7 +161,7 @@ def refine_leg_with_caps(image3, camera: PinholeCamera, params: MEPaMParams, leg
     """Cap-refined lines (2, 3) of leg ``leg`` (0-based) and the number of cap points used,
     or ``(None, reason)``. ``lines``/``segments``: the leg's extracted edges (2, 3) and (2, 2, 2)."""
     _, _, y_axes, _ = params.leg_frames()
-    y_cam = y_axes[leg] @ camera.rotation
+    y_cam = y_axes[leg] @ camera.camera_to_f0
     c = [pixel_line_to_normal(ln, camera) for ln in lines]
     u, d = np.empty(3), np.empty(3)
     if CFK.edge_normals_to_axis(c[0], c[1], y_cam, params.leg_radius_m, u, d) != CFK.OK:

@@ -44,7 +44,7 @@ SOBEL_STEP = 4.0 * 255.0
 def vanishing_points(camera: PinholeCamera, params: MEPaMParams) -> np.ndarray:
     """Homogeneous image vanishing points (3, 3) of the leg directions y_i (rows; unit norm)."""
     _, _, y, _ = params.leg_frames()
-    v = (y @ camera.rotation) @ camera.K.T  # K R^T y_i, row-wise
+    v = (y @ camera.camera_to_f0) @ camera.K.T  # K R^T y_i, row-wise
     return v / np.linalg.norm(v, axis=1, keepdims=True)
 
 

@@ -55,7 +55,7 @@ class EdgeLineModel:
             self.lines[:] = apply_gaussian_noise(segments, self.sigma_px, cam.width_px, cam.height_px, rng)
             return True
         target = self.lines if self.kind == "none" else self._exact
-        if not CYK.edge_lines_from_pose(pose.position, pose.rotation, self._g, cam.K, cam.rotation,
+        if not CYK.edge_lines_from_pose(pose.position, pose.rotation, self._g, cam.K, cam.camera_to_f0,
                                         cam.position_m, target):
             self.lines[:] = 0.0
             return False

@@ -16,7 +16,7 @@ def camera_arrays(camera: PinholeCamera) -> tuple[np.ndarray, np.ndarray, np.nda
     k = camera.K
     kinv = np.array([[1 / k[0, 0], -k[0, 1] / (k[0, 0] * k[1, 1]), (k[0, 1] * k[1, 2] - k[0, 2] * k[1, 1])
                       / (k[0, 0] * k[1, 1])], [0.0, 1 / k[1, 1], -k[1, 2] / k[1, 1]], [0.0, 0.0, 1.0]])
-    return kinv, np.ascontiguousarray(camera.rotation), np.ascontiguousarray(camera.position_m)
+    return kinv, np.ascontiguousarray(camera.camera_to_f0), np.ascontiguousarray(camera.position_m)
 
 
 _LAST_GEOMETRY: list = [None, None]
