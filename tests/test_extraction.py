@@ -2,14 +2,15 @@
 
 Tolerances, and why (measured by ``python -m agents.benchmark vision``, 50 poses):
 
-* The renderer resolves 4 MSAA samples per pixel, so edge coverage is quantised
-  to 1/4 px. Slanted edges (legs 2 and 3 with the default camera) average it out:
-  measured <= 0.004 px (2048 x 1536) and <= 0.011 px (640 x 480) at the segment
-  ends; bound here 0.02 px. Axis-parallel edges (leg 1, always horizontal with
-  v0's unrolled camera ``PinholeCamera(roll_rad=0.0)``; the default camera is
-  rolled 7.5 deg so that no edge is axis-parallel) keep it: +-1/8 px, bound
-  0.13 px; refined with the leg's rounded end they are measured at <= 0.05 px
-  (bound 0.06 px).
+* The leg camera renders without multisampling (``SimOptions.leg_camera_offsamples=0``):
+  each pixel is in or out of the leg, so one profile locates an edge to +-0.5 px, but
+  along a slanted edge the pixel phase runs through all values and the fit averages it
+  out: measured <= 0.0065 px (640 x 480) and <= 0.002 px (2048 x 1536) at the segment
+  ends (``python -m agents.benchmark vision --quick``); bound here 0.02 px. With v0's
+  4 multisamples and unrolled camera ``PinholeCamera(roll_rad=0.0)`` (fixture ``sim_v0``),
+  leg 1's edges are exactly horizontal and keep the 4-sample quantisation: +-1/8 px,
+  bound 0.13 px; refined with the leg's rounded end they are measured at <= 0.05 px
+  (bound 0.06 px). The default camera is rolled 7.5 deg so that no edge is axis-parallel.
 * Pose: per pose, the first-order worst case of those line bounds through the
   estimator, ``sum_k |d p / d c_k| bound_k`` (the line offsets c_k moved one at a
   time), times 1.5 for the linearisation. Pose errors vary 100x across the
@@ -32,7 +33,7 @@ import pytest  # noqa: E402
 
 from mepam_env.kinematics import home_pose, sample_workspace_poses  # noqa: E402
 from mepam_env.pose import Pose  # noqa: E402
-from mepam_env.sim import MEPaMSim  # noqa: E402
+from mepam_env.sim import MEPaMSim, SimOptions  # noqa: E402
 from mepam_env.vision import (  # noqa: E402
     ExtractionSettings,
     PinholeCamera,
@@ -62,8 +63,9 @@ def sim() -> MEPaMSim:
 
 @pytest.fixture(scope="module")
 def sim_v0() -> MEPaMSim:
-    """v0's unrolled camera: leg 1's edges are horizontal (the leg-end refinement's case)."""
-    s = MEPaMSim(camera=PinholeCamera(roll_rad=0.0))
+    """v0's unrolled camera and rendering (4 multisamples, every part drawn): leg 1's edges are
+    horizontal, the leg-end refinement's case."""
+    s = MEPaMSim(camera=PinholeCamera(roll_rad=0.0), options=SimOptions(leg_camera_offsamples=4, leg_camera_scene="all"))
     yield s
     s.close()
 

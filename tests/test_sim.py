@@ -29,7 +29,7 @@ from mepam_env import kinematics as K  # noqa: E402
 from mepam_env.params import MEPaMParams  # noqa: E402
 from mepam_env.pose import Pose, rotation_zyx  # noqa: E402
 from mepam_env.sim import ACTUATOR_NAMES, HandParams, MEPaMSim, SimOptions, build_model, facet_sagitta_px  # noqa: E402
-from mepam_env.sim.model import leg_mesh_radius, mat2quat  # noqa: E402
+from mepam_env.sim.model import LEG_GEOM_GROUP, leg_mesh_radius, mat2quat  # noqa: E402
 from mepam_env.vision.camera import PinholeCamera  # noqa: E402
 
 X_D0 = [0.0, 0.0, 0.180, -math.pi / 4, 0.0, 0.0]
@@ -292,6 +292,7 @@ def _marker_sim(cam: PinholeCamera, points: np.ndarray, radius: float) -> MEPaMS
             g.contype = g.conaffinity = 0
             g.material = "marker"
             g.rgba = [1.0, 0.0, 0.0, 1.0]
+            g.group = LEG_GEOM_GROUP  # the leg camera draws only this group
     return MEPaMSim(camera=cam, spec_hook=hook)
 
 
@@ -324,14 +325,21 @@ def test_projection_of_rendered_markers(size):
     print(f"marker projection error at {size[0]}x{size[1]}: max {max(errors):.4f} px, mean {np.mean(errors):.4f} px")
 
 
-def test_leg_edges_are_unbiased(sim):
+def test_leg_edges_are_unbiased():
     """Leg silhouettes vs the cylinder contour predicted by the PinholeCamera.
 
     Across the leg, the integral of the whiteness profile is the width and its
     centroid the centre (exact for anti-aliased coverage), giving both edges.
     The facet bias is bounded by facet_sagitta_px (1e-3 px here); the remaining
-    per-sample scatter (~0.1 px) is 4x multisample coverage quantisation.
+    per-sample scatter (~0.1 px) is 4x multisample coverage quantisation. Rendered
+    with 4 multisamples (v0's leg camera): without them a single profile is off by
+    up to 0.5 px (the extraction averages that out along the edge, tests/test_extraction.py).
     """
+    with MEPaMSim(options=SimOptions(leg_camera_offsamples=4)) as sim:
+        _check_leg_edges(sim)
+
+
+def _check_leg_edges(sim):
     sim.reset()
     cam = sim.camera
     img = sim.render_camera().astype(float).min(axis=2) / 255.0

@@ -111,6 +111,10 @@ HAND_GEOM_GROUP = 3
 """Geom group of the hand (hidden by default: MuJoCo shows groups 0-2)."""
 SITE_GROUP = 4
 """Site group of every site (never drawn)."""
+LEG_GEOM_GROUP = 2
+"""Geom group of the three cylindrical links (``leg{i}_cylinder``): the only geoms the leg camera
+draws with ``SimOptions.leg_camera_scene="legs"``."""
+LEG_CAMERA_SCENES = ("legs", "all")
 
 
 @dataclass(frozen=True)
@@ -132,7 +136,17 @@ class SimOptions:
         leg_facets: facets of the cylindrical links, drawn as an N-gon prism mesh
             (:func:`leg_mesh_vertices`, bound :func:`facet_sagitta_px`).
         cylinder_slices: facets of every other (cosmetic) primitive (``visual.quality.numslices``).
-        offsamples: multisamples of offscreen rendering (anti-aliasing).
+        offsamples: multisamples of offscreen rendering (anti-aliasing) of every camera but the
+            leg camera (``overview``, videos).
+        leg_camera_offsamples: multisamples of the leg camera's renders (``render_camera``, and
+            ``render("leg_camera")``), at every size. Default 0: no anti-aliasing, 3-4x faster
+            with llvmpipe; with the rolled camera each edge's staircase still locates it to a
+            few thousandths of a pixel (the fit averages the pixel-phase along the edge), as
+            accurately as 4 samples (v0's value; the README's vision section has both).
+        leg_camera_scene: what the leg camera draws: ``"legs"`` (default), only the three
+            cylindrical links (geom group :data:`LEG_GEOM_GROUP`), what the estimator needs and
+            the cheapest to render; ``"all"``, every part (arms, sleeves, platform occlude the
+            legs, as a real camera would see them; v0's images).
         sleeve_length_m, sleeve_radius_factor: sleeve drawn around the link at B_i.
     """
 
@@ -152,6 +166,8 @@ class SimOptions:
     leg_facets: int = 512
     cylinder_slices: int = 48
     offsamples: int = 4
+    leg_camera_offsamples: int = 0
+    leg_camera_scene: str = "legs"
     sleeve_length_m: float = 0.03
     sleeve_radius_factor: float = 1.5
 
@@ -167,6 +183,13 @@ class SimOptions:
         for name in ("pulley_mass_kg", "pulley_radius_m", "ujoint_mass_kg", "ujoint_radius_m", "sleeve_length_m"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"SimOptions.{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("offsamples", "leg_camera_offsamples"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or int(v) != v or not 0 <= v <= 16:
+                raise ValueError(f"SimOptions.{name} must be an integer in [0, 16], got {v!r}")
+        if self.leg_camera_scene not in LEG_CAMERA_SCENES:
+            raise ValueError(f"SimOptions.leg_camera_scene must be one of {LEG_CAMERA_SCENES}, "
+                             f"got {self.leg_camera_scene!r}")
         if self.sleeve_radius_factor <= 1.0:
             raise ValueError("SimOptions.sleeve_radius_factor must be > 1 (the sleeve surrounds the link)")
 
@@ -472,6 +495,7 @@ def _add_leg(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, i: int):
                    p.link_mass_kg * (3 * (ro**2 + ri**2) + L**2) / 12.0])
     g = link.add_geom(name=f"leg{i}_cylinder", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="leg_cylinder")
     g.material, g.contype, g.conaffinity, g.mass = "leg", 0, 0, 0.0
+    g.group = LEG_GEOM_GROUP
     s.add_tendon(name=f"leg{i}_belt")
     ten = s.tendons[-1]
     for jn, c in ((f"leg{i}_arm_b", 1.0), (f"leg{i}_arm_a", 1.0), (f"leg{i}_sun", -1.0)):

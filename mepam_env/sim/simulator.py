@@ -20,7 +20,7 @@ from .assembly import leg_joints
 from . import _kernels
 from .hand import DEFAULT_HAND, HandParams
 from ..kinematics.home import home_pose
-from .model import DEFAULT_CAMERA, DEFAULT_OPTIONS, HAND_GEOM_GROUP, LEGS, SimOptions, build_spec
+from .model import DEFAULT_CAMERA, DEFAULT_OPTIONS, HAND_GEOM_GROUP, LEG_GEOM_GROUP, LEGS, SimOptions, build_spec
 from .physics import ACTUATOR_NAMES, Physics
 
 _JOINT_FIELDS = {
@@ -87,8 +87,8 @@ class MEPaMSim:
             "hand_quat": d.xquat[self._hand_body], "anchor_pos": d.mocap_pos[self._anchor_mocap],
             "anchor_quat": d.mocap_quat[self._anchor_mocap],
         }
-        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
-        self._scene_options: dict[bool, mujoco.MjvOption] = {}
+        self._renderers: dict[tuple[int, int, int], mujoco.Renderer] = {}
+        self._scene_options: dict[tuple[bool, bool], mujoco.MjvOption] = {}
         self.set_pose(home_pose(self.params))
 
     # ---- state -----------------------------------------------------------------
@@ -314,25 +314,41 @@ class MEPaMSim:
                              v["anchor_quat"], v["hand_quat"], self._vel6, self._anchor_vel, v["xfrc"])
 
     # ---- rendering -----------------------------------------------------------------
-    def _renderer(self, width: int, height: int) -> mujoco.Renderer:
-        key = (int(width), int(height))
+    def _renderer(self, width: int, height: int, samples: int | None = None) -> mujoco.Renderer:
+        """A renderer (OpenGL context) per (width, height, multisamples), cached.
+
+        Its offscreen buffer is made just the render's size with ``samples`` multisamples
+        (``visual.global.offwidth/offheight`` stay the largest size allowed, and
+        ``visual.quality.offsamples`` the model's): a small frame then never clears nor
+        resolves a 2048 x 1536 multisampled buffer, and each context holds only what it draws.
+        """
+        samples = int(self.model.vis.quality.offsamples if samples is None else samples)
+        key = (int(width), int(height), samples)
         r = self._renderers.get(key)
         if r is None:
-            vg = self.model.vis.global_
+            vg, vq = self.model.vis.global_, self.model.vis.quality
             if key[0] > vg.offwidth or key[1] > vg.offheight:
                 raise ValueError(
                     f"render size {key[0]}x{key[1]} exceeds the offscreen buffer {vg.offwidth}x{vg.offheight}"
                 )
-            r = mujoco.Renderer(self.model, height=key[1], width=key[0])
+            saved = (vg.offwidth, vg.offheight, vq.offsamples)
+            vg.offwidth, vg.offheight, vq.offsamples = key[0], key[1], samples  # read by mjr_makeContext
+            try:
+                r = mujoco.Renderer(self.model, height=key[1], width=key[0])
+            finally:
+                vg.offwidth, vg.offheight, vq.offsamples = saved
             self._renderers[key] = r
         return r
 
-    def _scene_option(self, show_hand: bool) -> mujoco.MjvOption:
-        opt = self._scene_options.get(show_hand)
+    def _scene_option(self, show_hand: bool, legs_only: bool = False) -> mujoco.MjvOption:
+        opt = self._scene_options.get((show_hand, legs_only))
         if opt is None:
             opt = mujoco.MjvOption()
+            if legs_only:
+                opt.geomgroup[:] = 0
+                opt.geomgroup[LEG_GEOM_GROUP] = 1
             opt.geomgroup[HAND_GEOM_GROUP] = 1 if show_hand else 0
-            self._scene_options[show_hand] = opt
+            self._scene_options[(show_hand, legs_only)] = opt
         return opt
 
     def render(
@@ -340,9 +356,20 @@ class MEPaMSim:
         depth: bool = False,
     ) -> np.ndarray:
         """Image from a named model camera (``"overview"`` or ``"leg_camera"``): uint8 (H, W, 3),
-        or with ``depth`` the float32 (H, W) depth in m."""
-        r = self._renderer(width, height)
-        r.update_scene(self.data, camera=camera, scene_option=self._scene_option(show_hand))
+        or with ``depth`` the float32 (H, W) depth in m.
+
+        The leg camera renders with ``SimOptions.leg_camera_offsamples`` and draws what
+        ``SimOptions.leg_camera_scene`` says (default: the legs only); every other camera
+        draws the whole device with ``SimOptions.offsamples``.
+        """
+        o = self.options
+        if camera == "leg_camera":
+            r = self._renderer(width, height, o.leg_camera_offsamples)
+            opt = self._scene_option(show_hand, o.leg_camera_scene == "legs")
+        else:
+            r = self._renderer(width, height, o.offsamples)
+            opt = self._scene_option(show_hand)
+        r.update_scene(self.data, camera=camera, scene_option=opt)
         if not depth:
             return r.render()
         r.enable_depth_rendering()
