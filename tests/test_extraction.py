@@ -1,12 +1,12 @@
 """Tests of the edge-line extraction from camera images (mepam_env.vision.extraction).
 
-Tolerances, and why (measured by ``python -m agents.benchmark vision``, 50 poses):
+Tolerances, and why (measured by ``python -m agents.benchmark vision``):
 
 * The leg camera renders without multisampling (``SimOptions.leg_camera_offsamples=0``):
   each pixel is in or out of the leg, so one profile locates an edge to +-0.5 px, but
   along a slanted edge the pixel phase runs through all values and the fit averages it
-  out: measured <= 0.0065 px (640 x 480) and <= 0.002 px (2048 x 1536) at the segment
-  ends (``python -m agents.benchmark vision --quick``); bound here 0.02 px. With v0's
+  out: measured <= 0.0093 px (640 x 480, 200 poses) and <= 0.0055 px (2048 x 1536,
+  50 poses) at the segment ends (``python -m agents.benchmark vision``); bound here 0.02 px. With v0's
   4 multisamples and unrolled camera ``PinholeCamera(roll_rad=0.0)`` (fixture ``sim_v0``),
   leg 1's edges are exactly horizontal and keep the 4-sample quantisation: +-1/8 px,
   bound 0.13 px; refined with the leg's rounded end they are measured at <= 0.05 px
