@@ -78,3 +78,10 @@ def test_step_response_metrics():
     assert sr["final"] == pytest.approx(1.0, abs=1e-6)
     assert 0.0 < sr["overshoot_pct"] < 100.0
     assert 0.1 < sr["settling_time_s"] < 0.3
+
+
+def test_vision_stats_count_failures_as_beyond():
+    from agents.benchmark.vision import BEYOND_M, _stats
+    st = _stats([1e-5, 2e-5, 3e-4, float("nan")])
+    assert st["n"] == 3 and st["total"] == 4 and st["beyond"] == 0.5  # the failure counts as beyond
+    assert st["median"] == 2e-5 and st["max"] == 3e-4 and BEYOND_M == 1e-4

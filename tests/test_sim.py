@@ -447,3 +447,21 @@ def test_hand_wrench_kernel_matches_mujoco_quaternion_functions():
         ref[:3] += k * (pa - ph) - c * (vel[3:] - avel[3:])
         ref[3:] += kr * rv - cr * (vel[:3] - avel[:3])
         np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-9)
+
+
+def test_leg_camera_draws_only_the_legs_without_multisampling():
+    """Default leg camera: only the white links on black, each pixel fully in or out (no samples to
+    blend); with v0's rendering the other parts' colours and blended edge pixels appear."""
+    with MEPaMSim() as sim:
+        img = sim.render_camera(640, 480)
+        over = sim.render("overview", 160, 120)
+    assert set(np.unique(img)) == {0, 255}
+    assert len(np.unique(over.reshape(-1, 3), axis=0)) > 10  # other cameras still draw every part
+    with MEPaMSim(options=SimOptions(leg_camera_offsamples=4, leg_camera_scene="all")) as v0:
+        img0 = v0.render_camera(640, 480)
+    grey = img0.min(axis=2)
+    assert np.any((grey > 0) & (grey < 255)) and np.any(img0.max(axis=2) != grey)  # blended, coloured
+    for bad in (dict(leg_camera_offsamples=-1), dict(leg_camera_offsamples=True), dict(offsamples=2.5),
+                dict(leg_camera_scene="none")):
+        with pytest.raises(ValueError, match="SimOptions"):
+            SimOptions(**bad)
