@@ -70,11 +70,13 @@ loops closed to < 1e-8 m, belts to ~8e-7 rad (the static load of the light sun
 pulley, an effective belt stiffness of ~2e5 N m/rad).
 
 Rendering: the leg camera ``leg_camera`` reproduces the
-:class:`~mepam_env.vision.PinholeCamera` exactly (see :func:`add_leg_camera`);
-shadows, reflections and the skybox are off, the background is black, the
-cylindrical links (``leg{i}_cylinder``) are pure white (emission 1) and every
-other part is a dark, saturated colour, so thresholding at mid-grey segments
-the legs. The links are drawn as 512-facet prisms whose silhouette is centred
+:class:`~mepam_env.vision.PinholeCamera` exactly, roll included (see
+:func:`add_leg_camera`); shadows, reflections and the skybox are off, the
+background is black, the cylindrical links (``leg{i}_cylinder``, geom group
+:data:`LEG_GEOM_GROUP`) are pure white (emission 1) and every other part is a
+dark, saturated colour, so thresholding at mid-grey segments the legs. By default
+the simulator's leg-camera renders draw only that group, without multisampling
+(:class:`SimOptions` ``leg_camera_scene``, ``leg_camera_offsamples``). The links are drawn as 512-facet prisms whose silhouette is centred
 on the true radius (edge bias <= 1e-3 px at 0.1 m, :func:`facet_sagitta_px`);
 other primitives use ``SimOptions.cylinder_slices`` facets.
 """

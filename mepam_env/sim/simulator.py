@@ -383,7 +383,9 @@ class MEPaMSim:
 
         At the camera's own size (default) the image follows its PinholeCamera
         exactly; at another size it follows ``camera.scaled(width, height)``.
-        The hand is hidden unless ``show_hand`` (it would occlude the legs).
+        The hand is hidden unless ``show_hand`` (it would occlude the legs). By default
+        only the three legs are drawn, without multisampling
+        (``SimOptions.leg_camera_scene``, ``SimOptions.leg_camera_offsamples``).
         """
         w = self.camera.width_px if width is None else int(width)
         h = self.camera.height_px if height is None else int(height)
