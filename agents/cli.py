@@ -73,7 +73,7 @@ def check_hyperparams(hp) -> None:
             raise ValueError(f"hyperparams.{key} must be {text}, got {value!r}")
 
 
-def check_env_kwargs(env_kwargs: dict, env_id: str = "MEPaM-Haptic-v0") -> None:
+def check_env_kwargs(env_kwargs: dict, env_id: str = "MEPaM-Haptic-v1") -> None:
     """Build the env once with ``env_kwargs`` and close it (the env's own checks name the argument)."""
     import gymnasium as gym
 

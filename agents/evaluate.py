@@ -79,7 +79,7 @@ class AgentSpec:
             self.env_id = cfg.env_id
             self.label = f"{Path(run_dir).name} ({which})"
         else:
-            self.env_kwargs, self.env_id = {}, "MEPaM-Haptic-v0"
+            self.env_kwargs, self.env_id = {}, mepam_env.ENV_ID
             if config is not None:
                 cfg = load_config(config)
                 self.env_kwargs, self.env_id = copy.deepcopy(cfg.env_kwargs), cfg.env_id

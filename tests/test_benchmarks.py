@@ -93,3 +93,10 @@ def test_step_response_metrics():
     s2 = (2 * math.pi - math.atan(0.5)) / 40.0
     s_out = brentq(g, s2, (2.5 * math.pi) / 40.0)
     assert sr["settling_time_s"] == pytest.approx(0.1 + s_out - 0.101, abs=1.5e-3)
+
+
+def test_vision_stats_count_failures_as_beyond():
+    from agents.benchmark.vision import BEYOND_M, _stats
+    st = _stats([1e-5, 2e-5, 3e-4, float("nan")])
+    assert st["n"] == 3 and st["total"] == 4 and st["beyond"] == 0.5  # the failure counts as beyond
+    assert st["median"] == 2e-5 and st["max"] == 3e-4 and BEYOND_M == 1e-4

@@ -1,13 +1,16 @@
 """Tests of the edge-line extraction from camera images (mepam_env.vision.extraction).
 
-Tolerances, and why (measured by ``python -m agents.benchmark vision``, 50 poses):
+Tolerances, and why (measured by ``python -m agents.benchmark vision``):
 
-* The renderer resolves 4 MSAA samples per pixel, so edge coverage is quantised
-  to 1/4 px. Slanted edges (legs 2 and 3 with the default camera) average it out:
-  measured <= 0.004 px (2048 x 1536) and <= 0.011 px (640 x 480) at the segment
-  ends; bound here 0.02 px. Axis-parallel edges (leg 1, always horizontal with
-  the default camera) keep it: +-1/8 px, bound 0.13 px; refined with the leg's
-  rounded end they are measured at <= 0.05 px (bound 0.06 px).
+* The leg camera renders without multisampling (``SimOptions.leg_camera_offsamples=0``):
+  each pixel is in or out of the leg, so one profile locates an edge to +-0.5 px, but
+  along a slanted edge the pixel phase runs through all values and the fit averages it
+  out: measured <= 0.0093 px (640 x 480, 200 poses) and <= 0.0055 px (2048 x 1536,
+  50 poses) at the segment ends (``python -m agents.benchmark vision``); bound here 0.02 px. With v0's
+  4 multisamples and unrolled camera ``PinholeCamera(roll_rad=0.0)`` (fixture ``sim_v0``),
+  leg 1's edges are exactly horizontal and keep the 4-sample quantisation: +-1/8 px,
+  bound 0.13 px; refined with the leg's rounded end they are measured at <= 0.05 px
+  (bound 0.06 px). The default camera is rolled 7.5 deg so that no edge is axis-parallel.
 * Pose: per pose, the first-order worst case of those line bounds through the
   estimator, ``sum_k |d p / d c_k| bound_k`` (the line offsets c_k moved one at a
   time), times 1.5 for the linearisation. Pose errors vary 100x across the
@@ -30,7 +33,7 @@ import pytest  # noqa: E402
 
 from mepam_env.kinematics import home_pose, sample_workspace_poses  # noqa: E402
 from mepam_env.pose import Pose  # noqa: E402
-from mepam_env.sim import MEPaMSim  # noqa: E402
+from mepam_env.sim import MEPaMSim, SimOptions  # noqa: E402
 from mepam_env.vision import (  # noqa: E402
     ExtractionSettings,
     PinholeCamera,
@@ -54,6 +57,15 @@ POSES = sample_workspace_poses(np.random.default_rng(0), 50)  # the benchmark's 
 @pytest.fixture(scope="module")
 def sim() -> MEPaMSim:
     s = MEPaMSim()
+    yield s
+    s.close()
+
+
+@pytest.fixture(scope="module")
+def sim_v0() -> MEPaMSim:
+    """v0's unrolled camera and rendering (4 multisamples, every part drawn): leg 1's edges are
+    horizontal, the leg-end refinement's case."""
+    s = MEPaMSim(camera=PinholeCamera(roll_rad=0.0), options=SimOptions(leg_camera_offsamples=4, leg_camera_scene="all"))
     yield s
     s.close()
 
@@ -116,9 +128,17 @@ def test_rendered_640_recovers_pose(sim, k):
     _check_frame(sim, POSES[k], 640, 480)
 
 
+def test_default_camera_has_no_axis_parallel_edge(sim):
+    for pose in POSES[:4]:
+        img, cam = _frame(sim, pose, 640, 480)
+        ext = extract_leg_lines(img, cam)
+        assert ext.ok and not ext.cap_points.any()
+        assert np.all(_line_bounds(ext) == SLANTED_PX)  # no segment within 2 px of a grid direction
+
+
 @pytest.mark.parametrize("k", [2, 4])
-def test_rendered_2048_with_leg_end_refinement(sim, k):
-    ext, e_pos = _check_frame(sim, POSES[k], 2048, 1536)
+def test_rendered_2048_with_leg_end_refinement(sim_v0, k):
+    ext, e_pos = _check_frame(sim_v0, POSES[k], 2048, 1536)
     assert ext.cap_points[0] >= DEFAULT_SETTINGS.cap_min_points  # leg 1's rounded end is in view here
     assert e_pos < 5e-5
 

@@ -29,7 +29,7 @@ from mepam_env import kinematics as K  # noqa: E402
 from mepam_env.params import MEPaMParams  # noqa: E402
 from mepam_env.pose import Pose, rotation_zyx  # noqa: E402
 from mepam_env.sim import ACTUATOR_NAMES, HandParams, MEPaMSim, SimOptions, build_model, facet_sagitta_px  # noqa: E402
-from mepam_env.sim.model import leg_mesh_radius, mat2quat  # noqa: E402
+from mepam_env.sim.model import LEG_GEOM_GROUP, leg_mesh_radius, mat2quat  # noqa: E402
 from mepam_env.vision.camera import PinholeCamera  # noqa: E402
 
 X_D0 = [0.0, 0.0, 0.180, -math.pi / 4, 0.0, 0.0]
@@ -267,12 +267,18 @@ def test_leg_camera_matches_pinhole():
     mujoco.mj_forward(m, d)
     c = m.camera("leg_camera")
     assert np.allclose(d.cam_xpos[c.id], cam.position_m)
-    assert np.allclose(d.cam_xmat[c.id].reshape(3, 3), cam.rotation @ np.diag([1, -1, -1]))
+    assert np.allclose(d.cam_xmat[c.id].reshape(3, 3), cam.camera_to_f0 @ np.diag([1, -1, -1]))
     assert tuple(m.cam_resolution[c.id]) == (cam.width_px, cam.height_px)
     assert np.allclose(m.cam_intrinsic[c.id], [1000.0, 1000.0, 1024 - 1000.3, 768 - 790.7], atol=1e-3)
     d0 = mujoco.MjData(m0 := build_model())
     mujoco.mj_forward(m0, d0)
-    assert np.allclose(d0.cam_xpos[0], 0) and np.allclose(d0.cam_xmat[0].reshape(3, 3), np.diag([1, -1, -1]))
+    roll = PinholeCamera().roll_rad  # the default camera: at F0's origin, rolled about its optical axis
+    c0, s0 = math.cos(roll), math.sin(roll)
+    rolled = np.array([[c0, -s0, 0.0], [s0, c0, 0.0], [0.0, 0.0, 1.0]]) @ np.diag([1, -1, -1])
+    assert np.allclose(d0.cam_xpos[0], 0) and np.allclose(d0.cam_xmat[0].reshape(3, 3), rolled)
+    d1 = mujoco.MjData(m1 := build_model(camera=PinholeCamera(roll_rad=0.0)))  # v0's camera frame = F0
+    mujoco.mj_forward(m1, d1)
+    assert np.allclose(d1.cam_xmat[0].reshape(3, 3), np.diag([1, -1, -1]))
 
 
 def _marker_sim(cam: PinholeCamera, points: np.ndarray, radius: float) -> MEPaMSim:
@@ -282,10 +288,11 @@ def _marker_sim(cam: PinholeCamera, points: np.ndarray, radius: float) -> MEPaMS
             g.group = 5
         for k, p in enumerate(points):
             g = spec.worldbody.add_geom(name=f"marker{k}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                                        size=[radius, 1e-5, 0.0], pos=p, quat=mat2quat(cam.rotation))
+                                        size=[radius, 1e-5, 0.0], pos=p, quat=mat2quat(cam.camera_to_f0))
             g.contype = g.conaffinity = 0
             g.material = "marker"
             g.rgba = [1.0, 0.0, 0.0, 1.0]
+            g.group = LEG_GEOM_GROUP  # the leg camera draws only this group
     return MEPaMSim(camera=cam, spec_hook=hook)
 
 
@@ -318,14 +325,21 @@ def test_projection_of_rendered_markers(size):
     print(f"marker projection error at {size[0]}x{size[1]}: max {max(errors):.4f} px, mean {np.mean(errors):.4f} px")
 
 
-def test_leg_edges_are_unbiased(sim):
+def test_leg_edges_are_unbiased():
     """Leg silhouettes vs the cylinder contour predicted by the PinholeCamera.
 
     Across the leg, the integral of the whiteness profile is the width and its
     centroid the centre (exact for anti-aliased coverage), giving both edges.
     The facet bias is bounded by facet_sagitta_px (1e-3 px here); the remaining
-    per-sample scatter (~0.1 px) is 4x multisample coverage quantisation.
+    per-sample scatter (~0.1 px) is 4x multisample coverage quantisation. Rendered
+    with 4 multisamples (v0's leg camera): without them a single profile is off by
+    up to 0.5 px (the extraction averages that out along the edge, tests/test_extraction.py).
     """
+    with MEPaMSim(options=SimOptions(leg_camera_offsamples=4)) as sim:
+        _check_leg_edges(sim)
+
+
+def _check_leg_edges(sim):
     sim.reset()
     cam = sim.camera
     img = sim.render_camera().astype(float).min(axis=2) / 255.0
@@ -343,7 +357,7 @@ def test_leg_edges_are_unbiased(sim):
                 + img[y0 + 1, x0] * (1 - fx) * fy + img[y0 + 1, x0 + 1] * fx * fy)
 
     for i in range(3):
-        p, u = cam.to_camera(a[i]), y[i] @ cam.rotation
+        p, u = cam.to_camera(a[i]), y[i] @ cam.camera_to_f0
         e1 = np.cross(u, p)
         e1 /= np.linalg.norm(e1)
         e2 = np.cross(u, e1)
@@ -433,3 +447,21 @@ def test_hand_wrench_kernel_matches_mujoco_quaternion_functions():
         ref[:3] += k * (pa - ph) - c * (vel[3:] - avel[3:])
         ref[3:] += kr * rv - cr * (vel[:3] - avel[:3])
         np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-9)
+
+
+def test_leg_camera_draws_only_the_legs_without_multisampling():
+    """Default leg camera: only the white links on black, each pixel fully in or out (no samples to
+    blend); with v0's rendering the other parts' colours and blended edge pixels appear."""
+    with MEPaMSim() as sim:
+        img = sim.render_camera(640, 480)
+        over = sim.render("overview", 160, 120)
+    assert set(np.unique(img)) == {0, 255}
+    assert len(np.unique(over.reshape(-1, 3), axis=0)) > 10  # other cameras still draw every part
+    with MEPaMSim(options=SimOptions(leg_camera_offsamples=4, leg_camera_scene="all")) as v0:
+        img0 = v0.render_camera(640, 480)
+    grey = img0.min(axis=2)
+    assert np.any((grey > 0) & (grey < 255)) and np.any(img0.max(axis=2) != grey)  # blended, coloured
+    for bad in (dict(leg_camera_offsamples=-1), dict(leg_camera_offsamples=True), dict(offsamples=2.5),
+                dict(leg_camera_scene="none")):
+        with pytest.raises(ValueError, match="SimOptions"):
+            SimOptions(**bad)

@@ -38,7 +38,7 @@ from .optional import has_image_extraction
 
 TARGET_STEPS_PER_S = 10_000.0
 TARGET_RATIO = 0.4
-MEPAM_ID = "MEPaM-Haptic-v0"
+MEPAM_ID = mepam_env.ENV_ID
 REFERENCE_ID = "Reacher-v5"
 CONTROL_HZ = 1.0 / DEFAULT_CONTROL_DT_S
 """The env's default control rate (1 kHz: 1 step = 1 ms simulated)."""

@@ -12,7 +12,7 @@ seed: 0
 n_envs: 1
 vec_env: dummy
 start_method: forkserver
-env_id: MEPaM-Haptic-v0
+env_id: MEPaM-Haptic-v0  # the version its figures (README) were measured on; v1 has the rolled camera
 env_kwargs:
   obs_mode: plucker
   action_mode: residual

@@ -1,6 +1,8 @@
-"""The Gymnasium environment MEPaM-Haptic-v0."""
+"""The Gymnasium environment MEPaM-Haptic (v1; v0 through ``make_env_v0``)."""
 
 from .mepam_haptic import ACTION_MODES, MEPaMHapticEnv
+from ..sim import SimOptions
+from ..vision.camera import PinholeCamera
 from .rendering import RENDER_MODES
 from .observations import OBS_MODES, PLUCKER_FIELDS, STATE_FIELDS
 from .rewards import RewardConfig
@@ -21,7 +23,16 @@ def make_env(**kwargs) -> MEPaMHapticEnv:
     return MEPaMHapticEnv(**kwargs)
 
 
-make_env.metadata = {**MEPaMHapticEnv.metadata, "render_modes": list(RENDER_MODES)}
+def make_env_v0(**kwargs) -> MEPaMHapticEnv:
+    """``MEPaM-Haptic-v0``'s entry point: :func:`make_env` with v0's defaults where they changed (the
+    camera not rolled, ``PinholeCamera(roll_rad=0.0)``; the leg camera drawing the whole scene with 4x
+    multisampling, ``SimOptions(leg_camera_offsamples=4, leg_camera_scene="all")``)."""
+    kwargs.setdefault("camera", PinholeCamera(roll_rad=0.0))
+    kwargs.setdefault("sim_options", SimOptions(leg_camera_offsamples=4, leg_camera_scene="all"))
+    return MEPaMHapticEnv(**kwargs)
+
+
+make_env.metadata = make_env_v0.metadata = {**MEPaMHapticEnv.metadata, "render_modes": list(RENDER_MODES)}
 
 __all__ = ["ACTION_MODES", "HELD_OUT_PROFILES", "MEPaMHapticEnv", "OBS_MODES", "PLUCKER_FIELDS", "RewardConfig",
-           "STATE_FIELDS", "TRAIN_PROFILES", "USER_ARM", "make_env"]
+           "STATE_FIELDS", "TRAIN_PROFILES", "USER_ARM", "make_env", "make_env_v0"]

@@ -8,7 +8,7 @@ import math
 from .. import validation as _v
 from ..control import POSE_SOURCES
 from ..params import MEPaMParams
-from ..sim import HandParams
+from ..sim import HandParams, SimOptions
 from ..vision.camera import PinholeCamera
 from ..vision.noise import parse_noise
 from .info import check_info_mode
@@ -53,7 +53,8 @@ def check_arguments(a: dict) -> None:
     _v.boolean(o, "gravity_compensation", a["gravity_compensation"])
     for name in ("image_size", "extraction_size", "render_size"):
         _v.size_pair(o, name, a[name], lo=8, hi=2048)
-    for name, cls in (("params", MEPaMParams), ("camera", PinholeCamera), ("hand", HandParams)):
+    for name, cls in (("params", MEPaMParams), ("camera", PinholeCamera), ("hand", HandParams),
+                      ("sim_options", SimOptions)):
         if a[name] is not None and not isinstance(a[name], cls):
             raise TypeError(f"{name} must be a {cls.__name__} or None, got {type(a[name]).__name__}")
     r = a["reward"]

@@ -16,7 +16,7 @@ from ..kinematics import _kernels as KK
 from ..kinematics.home import home_centroid, home_pose
 from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose, rotation_angle_rad
-from ..sim import DEFAULT_HAND, HandParams, MEPaMSim
+from ..sim import DEFAULT_HAND, HandParams, MEPaMSim, SimOptions
 from ..sim.physics import LOOP_OPENED, TILT, WORKSPACE, Physics
 from ..vision.camera import DEFAULT_CAMERA, PinholeCamera
 from .observations import (OBS_MODES, PLUCKER_HIGH, PLUCKER_LOW, PLUCKER_OFFSETS, PLUCKER_SIZE, PROPRIO_START,
@@ -148,12 +148,20 @@ class MEPaMHapticEnv(gym.Env):
     | ``render_every`` | 20 | control steps per frame of ``rgb_array_list``/``human``: ``metadata["render_fps"] = control_hz / render_every`` |
     | ``camera_name`` | ``"overview"`` | camera of ``render()``: ``"overview"`` or ``"leg_camera"`` |
     | ``info_mode`` | ``"full"`` | ``"full"`` (Pose objects and strings) or ``"scalars"`` (numbers and arrays only) |
-    | ``params``, ``camera``, ``hand`` | paper | device, camera and hand parameters |
+    | ``params``, ``camera``, ``hand`` | paper | device, camera (v1: rolled 7.5 deg about its optical axis) and hand parameters |
+    | ``sim_options`` | ``SimOptions()`` | numerical and rendering settings of the simulation (v1: the leg camera draws only the legs, without multisampling) |
     | ``device_errors`` | ``"none"`` | the simulated device is not the nominal model: ``"typical"``, ``"worn"``, a ``DeviceErrors`` (new device per episode, from the env's seed) or a ``TrueDevice``; the controller and estimators keep the nominal model (``env.device_hook``) |
     | ``resample_device`` | True | False: keep the first episode's device |
 
     ## Version History
 
+    * v1: the leg camera is rolled 7.5 deg about its optical axis (no leg edge near 0, 45 or
+      90 deg in the image: 640 x 480 pose error median 1.2e-4 -> 1.5e-5 m) and renders only the
+      legs without multisampling (3.9x faster frames); the estimator's integrity gate (chi-square
+      on the reprojected lines, assembly mode) and the extraction's geometric checks; optional
+      ``device_errors``. ``MEPaM-Haptic-v0`` stays registered with
+      ``camera=PinholeCamera(roll_rad=0.0)`` and
+      ``sim_options=SimOptions(leg_camera_offsamples=4, leg_camera_scene="all")``.
     * v0: initial release. Later additions that change no result: registered with
       ``max_episode_steps=2000``; ``reset(options=...)``; ``info_mode``;
       ``info["wrench_commanded"]``, ``info["action_clipped"]`` and the integer codes;
@@ -200,6 +208,7 @@ class MEPaMHapticEnv(gym.Env):
         params: MEPaMParams | None = None,
         camera: PinholeCamera | None = None,
         hand: HandParams | None = None,
+        sim_options: SimOptions | None = None,
         device_errors: Any = "none",
         resample_device: bool = True,
     ) -> None:
@@ -213,7 +222,7 @@ class MEPaMHapticEnv(gym.Env):
         self.residual_gate = residual_gate
         self.image_size = (int(image_size[0]), int(image_size[1]))
         self.render_size = (int(render_size[0]), int(render_size[1]))
-        self.sim = MEPaMSim(self.params, self.camera, with_user_arm(hand or DEFAULT_HAND))
+        self.sim = MEPaMSim(self.params, self.camera, with_user_arm(hand or DEFAULT_HAND), sim_options)
         dt_phys = self.sim.model.opt.timestep
         n_sub = round(1.0 / (control_hz * dt_phys))
         if n_sub < 1 or abs(n_sub * dt_phys * control_hz - 1) > 1e-9:

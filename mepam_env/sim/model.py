@@ -70,11 +70,13 @@ loops closed to < 1e-8 m, belts to ~8e-7 rad (the static load of the light sun
 pulley, an effective belt stiffness of ~2e5 N m/rad).
 
 Rendering: the leg camera ``leg_camera`` reproduces the
-:class:`~mepam_env.vision.PinholeCamera` exactly (see :func:`add_leg_camera`);
-shadows, reflections and the skybox are off, the background is black, the
-cylindrical links (``leg{i}_cylinder``) are pure white (emission 1) and every
-other part is a dark, saturated colour, so thresholding at mid-grey segments
-the legs. The links are drawn as 512-facet prisms whose silhouette is centred
+:class:`~mepam_env.vision.PinholeCamera` exactly, roll included (see
+:func:`add_leg_camera`); shadows, reflections and the skybox are off, the
+background is black, the cylindrical links (``leg{i}_cylinder``, geom group
+:data:`LEG_GEOM_GROUP`) are pure white (emission 1) and every other part is a
+dark, saturated colour, so thresholding at mid-grey segments the legs. By default
+the simulator's leg-camera renders draw only that group, without multisampling
+(:class:`SimOptions` ``leg_camera_scene``, ``leg_camera_offsamples``). The links are drawn as 512-facet prisms whose silhouette is centred
 on the true radius (edge bias <= 1e-3 px at 0.1 m, :func:`facet_sagitta_px`);
 other primitives use ``SimOptions.cylinder_slices`` facets.
 """
@@ -113,6 +115,10 @@ HAND_GEOM_GROUP = 3
 """Geom group of the hand (hidden by default: MuJoCo shows groups 0-2)."""
 SITE_GROUP = 4
 """Site group of every site (never drawn)."""
+LEG_GEOM_GROUP = 2
+"""Geom group of the three cylindrical links (``leg{i}_cylinder``): the only geoms the leg camera
+draws with ``SimOptions.leg_camera_scene="legs"``."""
+LEG_CAMERA_SCENES = ("legs", "all")
 
 
 @dataclass(frozen=True)
@@ -134,7 +140,17 @@ class SimOptions:
         leg_facets: facets of the cylindrical links, drawn as an N-gon prism mesh
             (:func:`leg_mesh_vertices`, bound :func:`facet_sagitta_px`).
         cylinder_slices: facets of every other (cosmetic) primitive (``visual.quality.numslices``).
-        offsamples: multisamples of offscreen rendering (anti-aliasing).
+        offsamples: multisamples of offscreen rendering (anti-aliasing) of every camera but the
+            leg camera (``overview``, videos).
+        leg_camera_offsamples: multisamples of the leg camera's renders (``render_camera``, and
+            ``render("leg_camera")``), at every size. Default 0: no anti-aliasing, 3-4x faster
+            with llvmpipe; with the rolled camera each edge's staircase still locates it to a
+            few thousandths of a pixel (the fit averages the pixel-phase along the edge), as
+            accurately as 4 samples (v0's value; the README's vision section has both).
+        leg_camera_scene: what the leg camera draws: ``"legs"`` (default), only the three
+            cylindrical links (geom group :data:`LEG_GEOM_GROUP`), what the estimator needs and
+            the cheapest to render; ``"all"``, every part (arms, sleeves, platform occlude the
+            legs, as a real camera would see them; v0's images).
         sleeve_length_m, sleeve_radius_factor: sleeve drawn around the link at B_i.
     """
 
@@ -154,6 +170,8 @@ class SimOptions:
     leg_facets: int = 512
     cylinder_slices: int = 48
     offsamples: int = 4
+    leg_camera_offsamples: int = 0
+    leg_camera_scene: str = "legs"
     sleeve_length_m: float = 0.03
     sleeve_radius_factor: float = 1.5
 
@@ -169,6 +187,13 @@ class SimOptions:
         for name in ("pulley_mass_kg", "pulley_radius_m", "ujoint_mass_kg", "ujoint_radius_m", "sleeve_length_m"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"SimOptions.{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("offsamples", "leg_camera_offsamples"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or int(v) != v or not 0 <= v <= 16:
+                raise ValueError(f"SimOptions.{name} must be an integer in [0, 16], got {v!r}")
+        if self.leg_camera_scene not in LEG_CAMERA_SCENES:
+            raise ValueError(f"SimOptions.leg_camera_scene must be one of {LEG_CAMERA_SCENES}, "
+                             f"got {self.leg_camera_scene!r}")
         if self.sleeve_radius_factor <= 1.0:
             raise ValueError("SimOptions.sleeve_radius_factor must be > 1 (the sleeve surrounds the link)")
 
@@ -505,6 +530,7 @@ def _add_leg(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, i: int, geometry: 
     g = link.add_geom(name=f"leg{i}_cylinder", type=mujoco.mjtGeom.mjGEOM_MESH,
                       meshname="leg_cylinder" if geometry is None else f"leg{i}_cylinder")
     g.material, g.contype, g.conaffinity, g.mass = "leg", 0, 0, 0.0
+    g.group = LEG_GEOM_GROUP
     s.add_tendon(name=f"leg{i}_belt")
     ten = s.tendons[-1]
     for jn, c in ((f"leg{i}_arm_b", 1.0), (f"leg{i}_arm_a", 1.0), (f"leg{i}_sun", -1.0)):
@@ -627,7 +653,7 @@ def _add_hand(s: mujoco.MjSpec, p: MEPaMParams, h: HandParams, o: SimOptions, pl
 def mujoco_camera_rotation(camera: PinholeCamera) -> np.ndarray:
     """MuJoCo camera frame in F0 for a PinholeCamera: MuJoCo looks along its -z with
     image-up +y, the pinhole has z forward and y down, so ``R_mj = R_cam diag(1, -1, -1)``."""
-    return camera.rotation @ np.diag([1.0, -1.0, -1.0])
+    return camera.camera_to_f0 @ np.diag([1.0, -1.0, -1.0])
 
 
 def add_leg_camera(s: mujoco.MjSpec, camera: PinholeCamera, name: str = "leg_camera"):
@@ -642,9 +668,9 @@ def add_leg_camera(s: mujoco.MjSpec, camera: PinholeCamera, name: str = "leg_cam
     ``principal_pixel = (W/2 - c_x, H/2 - c_y)``; the default ``(1024, 768)`` of a
     2048 x 1536 image gives ``(0, 0)``. Checked by rendering markers in the tests.
     """
-    behind = camera.position_m - 0.013 * camera.rotation[:, 2]  # housing behind the lens, out of view
+    behind = camera.position_m - 0.013 * camera.camera_to_f0[:, 2]  # housing behind the lens, out of view
     _geom(s.worldbody, f"{name}_housing", mujoco.mjtGeom.mjGEOM_BOX, [0.015, 0.012, 0.012], "base", pos=behind,
-          quat=mat2quat(camera.rotation))
+          quat=mat2quat(camera.camera_to_f0))
     c = s.worldbody.add_camera(name=name)
     c.pos = np.asarray(camera.position_m, dtype=float)
     c.quat = mat2quat(mujoco_camera_rotation(camera))
