@@ -33,6 +33,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
+import mepam_env  # noqa: E402
 from mepam_env.env import HELD_OUT_PROFILES  # noqa: E402
 
 from .baselines import BASELINES  # noqa: E402
