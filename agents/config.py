@@ -430,7 +430,7 @@ def parse_config(raw: Mapping) -> RunConfig:
         raise ConfigError("eval.freq and eval.n_episodes must be >= 1")
     if cfg.checkpoint.freq < 0:
         raise ConfigError(f"checkpoint.freq must be >= 0, got {cfg.checkpoint.freq}")
-    if cfg.env_id == ENV_ID:
+    if cfg.env_id in mepam_env.VERSIONS:
         validate_env_kwargs(cfg.env_kwargs)
         validate_env_kwargs(cfg.eval.env_kwargs, "eval.env_kwargs")
     validate_hyperparams(cfg.algo, cfg.hyperparams)

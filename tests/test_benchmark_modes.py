@@ -87,13 +87,13 @@ def test_vision_mode_extraction_beats_the_one_pixel_model(tmp_path):
     with open(tmp_path / "vision_accuracy.csv") as f:
         acc = list(csv.DictReader(f))
     full = {r["lines from"]: r for r in acc if r["image"] == "2048x1536"}
-    fit = float(full["extracted (leg-end fit)"]["median pos err (m)"])
+    fit = float(full["extracted"]["median pos err (m)"])
     paper = float(full["paper 1-px noise"]["median pos err (m)"])
     assert 0.0 < fit < paper / 3, (fit, paper)
     assert 1e-5 < paper < 1e-2  # the paper's ~1e-4 m within a decade or two
     for r in acc:
         n_ok, n = (int(x) for x in r["n ok"].split("/"))
-        assert n_ok == n > 0, r
+        assert n_ok == n > 0, r  # no clean frame fails
 
 
 # ----------------------------------------------------------------- traces helpers ---

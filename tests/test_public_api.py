@@ -3,10 +3,11 @@ observability_map vs a finite-difference Fisher information, the pose sources ou
 
 Independent references written here from DESIGN.md section 5:
 * the leg axis is the line through B_i along y_i (the link, section 2); its two silhouette
-  edges, seen from the camera centre (camera = F0 by default), are the planes through the
+  edges, seen from the camera centre (at F0's origin, looking along +z0, rolled by 7.5 deg about
+  its optical axis in v1: ``R_c = Rz(7.5 deg)``, README "camera"), are the planes through the
   origin tangent to the cylinder of radius R: normals ``n = (R/d) e1 +- sqrt(1 - R^2/d^2) e2``
   with ``e1`` the unit perpendicular from the origin to the axis (distance d), ``e2 = u x e1``;
-  a plane ``n . X = 0`` images to the pixel line ``K^-T n``;
+  a plane ``n . X = 0`` (F0) images to the pixel line ``K^-T R_c^T n``;
 * a pose perturbation ``(dp, w)`` acts as ``p + dp``, ``exp([w]x) R`` (F0).
 """
 
@@ -28,6 +29,8 @@ from mepam_env.vision.noise import visible_sample_segments
 
 P = MEPaMParams()
 K = np.array([[1000.0, 0.0, 1024.0], [0.0, 1000.0, 768.0], [0.0, 0.0, 1.0]])  # DESIGN.md section 5
+ROLL = math.radians(7.5)  # MEPaM-Haptic-v1's camera roll (README), written here independently
+R_C = np.array([[math.cos(ROLL), -math.sin(ROLL), 0.0], [math.sin(ROLL), math.cos(ROLL), 0.0], [0.0, 0.0, 1.0]])
 
 
 def vertices(pos, rot):
@@ -48,13 +51,14 @@ def edge_lines_by_hand(pos, rot) -> np.ndarray:
         c = P.leg_radius_m / d
         for e, s in enumerate((1.0, -1.0)):
             n = c * e1 + s * math.sqrt(1 - c * c) * e2
-            out[i, e] = np.linalg.solve(K.T, n)
+            out[i, e] = np.linalg.solve(K.T, R_C.T @ n)
     return out
 
 
 def test_default_camera_is_the_design_camera():
     np.testing.assert_allclose(DEFAULT_CAMERA.K, K, atol=0)
-    np.testing.assert_allclose(DEFAULT_CAMERA.rotation, np.eye(3), atol=0)
+    np.testing.assert_allclose(DEFAULT_CAMERA.rotation, np.eye(3), atol=0)  # the mount, before the roll
+    np.testing.assert_allclose(DEFAULT_CAMERA.camera_to_f0, R_C, atol=1e-15)
     np.testing.assert_allclose(DEFAULT_CAMERA.position_m, 0.0, atol=0)
 
 

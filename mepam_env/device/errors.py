@@ -206,7 +206,7 @@ class DeviceErrors:
         if self.camera_position_m or self.camera_rotation_rad or self.camera_focal_rel or self.camera_principal_px:
             true_cam = PinholeCamera(cam.fx_px * (1.0 + df[0]), cam.fy_px * (1.0 + df[1]), cam.cx_px + dc[0],
                                      cam.cy_px + dc[1], cam.width_px, cam.height_px,
-                                     cam.rotation @ exp_rotation(dw), cam.position_m + dp)
+                                     cam.rotation @ exp_rotation(dw), cam.position_m + dp, cam.roll_rad)
         else:
             true_cam = cam
         return TrueDevice(geometry=geom, encoder_offsets_rad=offsets,

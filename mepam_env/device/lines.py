@@ -35,7 +35,7 @@ def _normals(cam: PinholeCamera, a, y, radii) -> np.ndarray | None:
     out = np.empty((3, 2, 3))
     for i in range(3):
         pc = cam.to_camera(a[i])
-        u = y[i] @ cam.rotation
+        u = y[i] @ cam.camera_to_f0
         u = u / np.linalg.norm(u)
         if not CYK.axis_to_edge_normals(u, np.cross(pc, u), float(radii[i]), out[i]):
             return None
@@ -54,7 +54,7 @@ def true_edge_lines(device: TrueDevice, pose: Pose, noise="none", rng: np.random
     if kind == "gaussian":
         if not isinstance(rng, np.random.Generator):
             raise ValueError("rng must be a numpy.random.Generator for the gaussian noise model")
-        n_world = n @ cam.rotation.T
+        n_world = n @ cam.camera_to_f0.T
         ends = np.stack([a, a + links[:, None] * y], axis=1)
         pts = ends[:, None, :, :] + radii[:, None, None, None] * n_world[:, :, None, :]
         uv, _ = cam.project(pts)

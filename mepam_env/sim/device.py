@@ -110,5 +110,5 @@ def _apply_camera(m: mujoco.MjModel, cam, name: str = "leg_camera") -> None:
     m.cam_intrinsic[i] = (cam.fx_px, cam.fy_px, 0.5 * w - cam.cx_px, 0.5 * h - cam.cy_px)
     m.cam_fovy[i] = math.degrees(2.0 * math.atan(0.5 * float(m.cam_sensorsize[i][1]) / cam.fy_px))
     g = m.geom(f"{name}_housing")
-    g.pos[:] = cam.position_m - 0.013 * cam.rotation[:, 2]
-    g.quat[:] = mat2quat(cam.rotation)
+    g.pos[:] = cam.position_m - 0.013 * cam.camera_to_f0[:, 2]
+    g.quat[:] = mat2quat(cam.camera_to_f0)

@@ -177,7 +177,7 @@ class LineEstimator:
         if self.line_sigma_px is None:
             return CFK.OK
         cam = self.camera
-        n = IK.line_residuals(arr, self.vertices, self.rotation, self.points, self._g, cam.K, cam.rotation,
+        n = IK.line_residuals(arr, self.vertices, self.rotation, self.points, self._g, cam.K, cam.camera_to_f0,
                               cam.position_m, float(cam.width_px), float(cam.height_px), self._r)
         if n <= 6:
             return UNVERIFIABLE

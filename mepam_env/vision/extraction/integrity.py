@@ -65,19 +65,19 @@ def _axis_point(pair: np.ndarray, i: int, camera: PinholeCamera, params: MEPaMPa
     if not (CFK.line_to_normal(pair[0], camera.K, c1) and CFK.line_to_normal(pair[1], camera.K, c2)):
         return None, "an edge line is unusable"
     _, _, y, _ = params.leg_frames()
-    y_cam = camera.rotation.T @ y[i]
+    y_cam = camera.camera_to_f0.T @ y[i]
     st = CFK.edge_normals_to_axis(c1, c2, y_cam, params.leg_radius_m, u, d)
     if st != CFK.OK:
         return None, CFK.STATUS_TEXT[st]
     n_i = -y[i]
-    u0 = camera.rotation @ u
-    d0 = camera.rotation @ d + camera.position_m
+    u0 = camera.camera_to_f0 @ u
+    d0 = camera.camera_to_f0 @ d + camera.position_m
     nu = float(n_i @ u0)
     if abs(nu) < 1e-9:
         return None, "axis parallel to its driving plane"
     r = params.geometry_vector()[0]
     a = d0 + (r - float(n_i @ d0)) / nu * u0
-    if not float(camera.rotation[:, 2] @ (a - camera.position_m)) > 0.0:
+    if not float(camera.camera_to_f0[:, 2] @ (a - camera.position_m)) > 0.0:
         return None, "the leg's point A_i is behind the camera"
     return a, y[i]
 
