@@ -5,10 +5,11 @@ seed: 0
 n_envs: 2
 vec_env: dummy
 start_method: forkserver
-env_id: MEPaM-Haptic-v0
+env_id: MEPaM-Haptic-v1
 env_kwargs:
   obs_mode: plucker
   action_mode: residual
+  residual_gate: contact
   pose_source: vision
   noise: paper
   task: wall
@@ -16,7 +17,6 @@ env_kwargs:
   residual_force_n: 2.0
   residual_moment_nm: 0.02
   episode_length_s: 2.0
-  residual_gate: contact
 policy: MlpPolicy
 policy_kwargs:
   net_arch:
@@ -35,6 +35,8 @@ eval:
   n_episodes: 4
   deterministic: true
   env_kwargs: {}
+  profiles: null
+  seed: 10000
 checkpoint: {freq: 100000, save_vecnormalize: true, save_replay_buffer: false}
 tensorboard: true
 progress_bar: false
