@@ -38,6 +38,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--n-renders", type=int, default=40, help="rendered frames for the image kinds")
     parser.add_argument("--bad-mm", type=float, default=5.0, help="error counted as a silent wrong pose (mm)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--tracked", action="store_true",
+                        help="corruptions in tracked sequences of real motion, with and without the tracking gate")
+    parser.add_argument("--duration-s", type=float, default=3.0, help="--tracked: seconds per profile episode")
+    parser.add_argument("--passes", type=int, default=2, help="--tracked: corruption passes over the episodes")
 
 
 def vertex_error_m(est, pose) -> float:
@@ -141,13 +145,21 @@ def _row(kind: str, oks: list[bool], errs: list[float], bad_m: float) -> list:
     err = np.asarray(errs, float)
     silent = int(np.sum(ok & (np.nan_to_num(err, nan=0.0) > bad_m)))
     med = np.nanmedian(np.where(ok, err, np.nan)) if ok.any() else math.nan
+    p999 = np.nanpercentile(np.where(ok, err, np.nan), 99.9) if ok.any() else math.nan
     return [kind, n, f"{100.0 * ok.mean():.2f} %", silent, f"{100.0 * silent / max(n, 1):.3f} %",
-            "n/a" if not math.isfinite(med) else f"{med * 1e3:.3f}"]
+            "n/a" if not math.isfinite(med) else f"{med * 1e3:.3f}",
+            "n/a" if not math.isfinite(p999) else f"{p999 * 1e3:.3f}"]
 
 
 def run(args: argparse.Namespace) -> int:
     if args.n_lines < 1 or args.n_renders < 0 or not args.bad_mm > 0:
         raise SystemExit("error: --n-lines must be >= 1, --n-renders >= 0 and --bad-mm > 0")
+    if args.tracked:
+        if not (args.duration_s > 0 and args.passes >= 1):
+            raise SystemExit("error: --duration-s must be > 0 and --passes >= 1")
+        from .integrity_tracked import run_tracked
+
+        return run_tracked(args, LINE_KINDS, corrupt_lines, _segments, IMAGE_KINDS, _paint, CLEAN_NOISES)
     n_lines = 100 if args.quick else args.n_lines
     n_renders = 4 if args.quick else args.n_renders
     bad_m = args.bad_mm * 1e-3
@@ -155,7 +167,8 @@ def run(args: argparse.Namespace) -> int:
     cam = DEFAULT_CAMERA
     t0 = time.perf_counter()
     poses = sample_workspace_poses(rng, n_lines)
-    headers = ["input", "N", "ok=True", f"ok with err > {args.bad_mm:g} mm", "rate", "median err ok (mm)"]
+    headers = ["input", "N", "ok=True", f"ok with err > {args.bad_mm:g} mm", "rate", "median err ok (mm)",
+               "p99.9 err ok (mm)"]
     rows = []
     for name, noise in CLEAN_NOISES.items():
         oks, errs = [], []

@@ -38,6 +38,7 @@ from ..vision.extraction import extract_leg_lines
 from ..vision.noise import EdgeLineModel, parse_noise
 from ..vision.so3 import exp_rotation
 from .pose_filter import EncoderMeasurement, PoseFilter
+from .tracking_gate import IMAGE_NOISE_M, TrackingGate, TrackingGateParams, vertex_noise_m
 
 POSE_SOURCES = ("oracle", "encoder", "vision", "vision_image", "vision_filtered", "vision_fused")
 
@@ -48,6 +49,8 @@ class PoseSource:
     Attributes (read after :meth:`update`):
         vertices: (3, 3) B_i of X_hat (F0, m); rotation (3, 3); plucker (3, 7) of its axes.
         ok: the latest attempt succeeded; failing_s: how long it has been failing (s).
+        reason: why the latest attempt failed (``"ok"`` when it did not; camera sources:
+            ``"estimate"``, ``"jump"``, ``"encoders"``: :mod:`~mepam_env.control.tracking_gate`).
         age_s: time since the held estimate's frame was captured (s).
         lines: (3, 2, 3) last edge lines used (zeros for non-camera sources).
     """
@@ -63,6 +66,7 @@ class PoseSource:
         self.plucker = np.zeros((3, 7))
         self.lines = np.zeros((3, 2, 3))
         self.ok = True
+        self.reason = "ok"
         self.age_s = 0.0
         self.failing_s = 0.0
         self._fail_since: float | None = None
@@ -96,6 +100,7 @@ class PoseSource:
         """Start from the true pose (the device is calibrated at reset)."""
         self._hold(truth.vertices(self.params), truth.rotation)
         self.ok, self.age_s, self.failing_s, self._fail_since = True, 0.0, 0.0, None
+        self.reason = "ok"
         self.rng = rng
 
     def update(self, t_s: float, truth: Pose, q: np.ndarray, sim=None) -> None:
@@ -126,10 +131,15 @@ class CameraPose(PoseSource):
     """A camera sensor at ``rate_hz`` with ``latency_s``; subclasses implement :meth:`measure`.
 
     Attributes: ``frame_time_s``, the capture time of the held estimate's frame (s);
-    ``estimator``, the :class:`~mepam_env.vision.LineEstimator` of its frames.
+    ``estimator``, the :class:`~mepam_env.vision.LineEstimator` of its frames; ``gate``, the
+    :class:`~mepam_env.control.tracking_gate.TrackingGate` every estimate passes before it is
+    held (``gate_params``; its ``noise_m`` from the source's noise model when not given);
+    ``gate_encoders``: test against the encoders' forward kinematics at capture instead of the
+    track (set by the fused source).
     """
 
-    def __init__(self, params, camera, rate_hz: float = 250.0, latency_s: float = 0.004) -> None:
+    def __init__(self, params, camera, rate_hz: float = 250.0, latency_s: float = 0.004,
+                 gate_params: TrackingGateParams | None = None) -> None:
         super().__init__(params, camera)
         if not (math.isfinite(rate_hz) and rate_hz > 0.0):
             raise ValueError(f"camera_hz must be > 0 Hz, got {rate_hz!r}")
@@ -140,9 +150,14 @@ class CameraPose(PoseSource):
         self._pending: deque = deque()
         self.estimator = LineEstimator(camera, params)
         self.frame_time_s = 0.0
+        self.gate = TrackingGate(gate_params)
+        self.gate_encoders = False
+        self._fk_b = np.empty((3, 3))
+        self._fk_rot = np.empty((3, 3))
 
     def reset(self, truth, q, t_s, rng, sim=None):
         super().reset(truth, q, t_s, rng, sim)
+        self.gate.reset(t_s, self.vertices)
         self._pending.clear()
         self._next_frame = 1  # frame 0 is the calibration at reset (X_hat = truth)
         self._t0 = t_s
@@ -161,16 +176,28 @@ class CameraPose(PoseSource):
         eps = 1e-9
         period = 1.0 / self.rate_hz
         while self._t0 + self._next_frame * period <= t_s + eps:
-            self._pending.append((t_s + self.latency_s, t_s, self.measure(truth, sim)))
+            self._pending.append((t_s + self.latency_s, t_s, self.measure(truth, sim), self._reference(q)))
             self._next_frame += 1
         while self._pending and self._pending[0][0] <= t_s + eps:
-            _, captured, (ok, b, rot, pl, lines) = self._pending.popleft()
+            _, captured, (ok, b, rot, pl, lines), ref = self._pending.popleft()
+            self.reason = "ok" if ok else "estimate"
+            if ok and not self.gate.check(captured, b, ref):
+                ok, self.reason = False, self.gate.reason
             if ok:
                 self._hold(b, rot, pl)
                 self.frame_time_s = captured
             self.lines = lines
             self._status(ok, t_s)
         self.age_s = t_s - self.frame_time_s
+
+    def _reference(self, q):
+        """The encoders' forward-kinematics vertices at capture (``gate_encoders``), else None."""
+        if not self.gate_encoders or q is None:
+            return None
+        if KK.forward_near(np.ascontiguousarray(q, dtype=np.float64), self._g, self.vertices, True, self._fk_b,
+                           self._fk_rot) <= 0:
+            return None
+        return self._fk_b.copy()
 
     def _estimate(self, lines):
         """The closed-form estimate of one frame's lines, mode nearest the held estimate."""
@@ -186,8 +213,9 @@ class VisionPose(CameraPose):
 
     name = "vision"
 
-    def __init__(self, params, camera, rate_hz=250.0, latency_s=0.004, noise="paper") -> None:
-        super().__init__(params, camera, rate_hz, latency_s)
+    def __init__(self, params, camera, rate_hz=250.0, latency_s=0.004, noise="paper", gate_params=None) -> None:
+        super().__init__(params, camera, rate_hz, latency_s,
+                         gate_params or TrackingGateParams(noise_m=vertex_noise_m(noise)))
         self.noise = noise
         self.line_model = EdgeLineModel(camera, params, noise)
         self.estimator = LineEstimator(camera, params, line_sigma_for_noise(noise))  # gate at the model's sigma
@@ -203,8 +231,9 @@ class VisionImagePose(CameraPose):
 
     name = "vision_image"
 
-    def __init__(self, params, camera, rate_hz=250.0, latency_s=0.004, image_size=(640, 480)) -> None:
-        super().__init__(params, camera, rate_hz, latency_s)
+    def __init__(self, params, camera, rate_hz=250.0, latency_s=0.004, image_size=(640, 480),
+                 gate_params=None) -> None:
+        super().__init__(params, camera, rate_hz, latency_s, gate_params or TrackingGateParams(noise_m=IMAGE_NOISE_M))
         self.image_camera = camera.scaled(*image_size)
         self.estimator = LineEstimator(self.image_camera, params)
         self.image_size = tuple(int(x) for x in image_size)
@@ -240,6 +269,7 @@ class FilteredPose(PoseSource):
         super().__init__(camera_source.params, camera_source.camera)
         self.inner = camera_source
         self.fuse = fuse_encoders
+        camera_source.gate_encoders = bool(fuse_encoders)  # vision frames tested against the encoders' FK
         self.encoder_sigma_rad = encoder_sigma_rad
         self.encoder = EncoderMeasurement(self.params, encoder_sigma_rad) if fuse_encoders else None
         self._local = self.params.platform_vertices_local()
@@ -279,6 +309,7 @@ class FilteredPose(PoseSource):
         self._hold(f.position + self._local @ rot.T, rot)  # = Pose.vertices of the filtered pose
         self.lines = inner.lines
         self.age_s = inner.age_s
+        self.reason = "ok" if ok else inner.reason
         self._status(ok, t_s)
 
 
