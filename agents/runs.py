@@ -262,3 +262,63 @@ def load_run(run_dir: str | Path, which: str = "final", device: str = "cpu") -> 
 def write_summary(run_dir: Path, **kw) -> None:
     with open(run_dir / SUMMARY_FILE, "w") as f:
         yaml.safe_dump(kw, f, sort_keys=False)
+
+
+CHECKPOINT_PREFIX = "model"
+"""``name_prefix`` of the run's ``CheckpointCallback``: ``checkpoints/model_<N>_steps.zip``."""
+
+
+class Checkpoint:
+    """The newest saved state of a run (:func:`latest_checkpoint`): ``timesteps``, ``model`` (.zip),
+    ``vecnormalize`` and ``replay_buffer`` (.pkl paths, None when not saved)."""
+
+    def __init__(self, timesteps: int, model: Path, vecnormalize: Path | None, replay_buffer: Path | None) -> None:
+        self.timesteps, self.model, self.vecnormalize, self.replay_buffer = timesteps, model, vecnormalize, replay_buffer
+
+    def __repr__(self) -> str:
+        return f"Checkpoint({self.timesteps} timesteps, {self.model})"
+
+
+def latest_checkpoint(run_dir: str | Path) -> Checkpoint | None:
+    """The state with the most timesteps among ``checkpoints/model_<N>_steps.zip`` and the final
+    ``model.zip`` (its timesteps from ``summary.yaml``, e.g. a run stopped with Ctrl-C); None if none."""
+    run_dir = Path(run_dir)
+    best: Checkpoint | None = None
+    ck = run_dir / "checkpoints"
+    for p in ck.glob(f"{CHECKPOINT_PREFIX}_*_steps.zip") if ck.is_dir() else ():
+        middle = p.name[len(CHECKPOINT_PREFIX) + 1: -len("_steps.zip")]
+        if not middle.isdigit():
+            continue
+        n = int(middle)
+        if best is None or n > best.timesteps:
+            vn = ck / f"{CHECKPOINT_PREFIX}_vecnormalize_{n}_steps.pkl"
+            rb = ck / f"{CHECKPOINT_PREFIX}_replay_buffer_{n}_steps.pkl"
+            best = Checkpoint(n, p, vn if vn.is_file() else None, rb if rb.is_file() else None)
+    summary = run_dir / SUMMARY_FILE
+    if (run_dir / MODEL_FILE).is_file() and summary.is_file():
+        try:
+            n = int((yaml.safe_load(summary.read_text()) or {}).get("timesteps", -1))
+        except (yaml.YAMLError, TypeError, ValueError, AttributeError):
+            n = -1
+        if n >= 0 and (best is None or n > best.timesteps):
+            vn = run_dir / VECNORM_FILE
+            best = Checkpoint(n, run_dir / MODEL_FILE, vn if vn.is_file() else None, None)
+    return best
+
+
+def config_differences(run: RunConfig, given: RunConfig, ignore=("total_timesteps",)) -> list[str]:
+    """``key: run value != given value`` for each (dotted) key where the two resolved configs differ."""
+
+    def flat(d, prefix=""):
+        out = {}
+        for k, v in d.items():
+            key = f"{prefix}{k}"
+            if isinstance(v, dict) and v:
+                out.update(flat(v, key + "."))
+            else:
+                out[key] = v
+        return out
+
+    a, b = flat(run.to_dict()), flat(given.to_dict())
+    return [f"{k}: {a.get(k, '<unset>')!r} != {b.get(k, '<unset>')!r}" for k in sorted(set(a) | set(b))
+            if k not in ignore and a.get(k, "<unset>") != b.get(k, "<unset>")]

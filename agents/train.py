@@ -2,6 +2,7 @@
 
     python -m agents.train --config ppo_residual_plucker \\
         [--set key.sub=value ...] [--total-timesteps N] [--seed S] [--n-envs N] [--out RUN_DIR] [--runs-root runs]
+    python -m agents.train --resume RUN_DIR [--total-timesteps N]
 
 (``mepam-train`` once installed.) ``--config`` is a YAML file or the name of a shipped config
 (``agents/configs/NAME.yaml``: ppo_residual_plucker, sac_residual_plucker, ppo_residual_image).
@@ -12,11 +13,21 @@ directory itself (default ``<runs-root>/<name>_<algo>_seed<S>_<timestamp>``). Th
 is in :mod:`agents.runs`. Ctrl-C stops training and still saves the model and the statistics.
 Evaluations run fixed held-out episodes (``eval.profiles``, ``eval.seed``); TensorBoard gets
 ``eval/force_rmse_n``, ``eval/moment_rmse_nm`` and ``rollout/force_rmse_n`` (:mod:`agents.callbacks`).
+
+``--resume RUN_DIR`` continues a run in place from its newest state (:func:`agents.runs.latest_checkpoint`:
+the last ``checkpoints/model_<N>_steps.zip`` or a Ctrl-C'd ``model.zip``, with its VecNormalize
+statistics and, when saved, the replay buffer) up to ``total_timesteps`` (``--total-timesteps`` may
+raise it; the learning-rate schedules continue). The resolved config (``RUN_DIR/config.yaml``, or
+``--config``, plus ``--set``) must equal the run's except ``total_timesteps``; a run directory with
+no checkpoint, a different config, or one already at ``total_timesteps`` is refused with one line
+(exit 2). The resumed part's envs are seeded ``seed + N`` (fresh episodes, N the checkpoint's
+timesteps); ``summary.yaml`` says ``resumed_from: N``; ``command.txt`` gets the resume command.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import shlex
 import signal
@@ -36,7 +47,8 @@ from .config import ConfigError, RunConfig, apply_overrides, dump_config, load_r
 from .cli import USER_ERRORS, check_env_kwargs, check_hyperparams, existing_run_dir, fail, staged_dir  # noqa: E402
 from .paths import RUNS_DIR_ENV, prog, runs_root, shipped_configs  # noqa: E402
 from .runs import (BEST_VECNORM_FILE, COMMAND_FILE, CONFIG_FILE, MODEL_FILE, VECNORM_FILE,  # noqa: E402
-                   build_vec_env, default_run_dir, held_out_episodes, write_summary)
+                   Checkpoint, build_vec_env, config_differences, default_run_dir, held_out_episodes,
+                   latest_checkpoint, load_run_config, write_summary)
 
 
 class SaveVecNormalize(BaseCallback):
@@ -84,28 +96,100 @@ def train(cfg: RunConfig, run_dir: str | Path | None = None, command: str | None
     return final_dir
 
 
-def _train_into(cfg: RunConfig, run_dir: Path, command: str | None) -> None:
+def check_resume(run_dir: str | Path, cfg: RunConfig | None = None,
+                 total_timesteps: int | None = None) -> tuple[RunConfig, Checkpoint]:
+    """The config to resume ``run_dir`` with (its own, ``total_timesteps`` replaced when given) and the
+    checkpoint to start from; ValueError / FileNotFoundError (one line each) when it cannot be resumed."""
+    run_dir = Path(run_dir)
+    if not (run_dir / CONFIG_FILE).is_file():
+        raise FileNotFoundError(f"--resume: {run_dir} is not a run directory (no {CONFIG_FILE})")
+    saved = load_run_config(run_dir)
+    if cfg is not None:
+        diffs = config_differences(saved, cfg)
+        if diffs:
+            raise ValueError(f"--resume: the resolved config differs from {run_dir / CONFIG_FILE} "
+                             f"(run != given): {'; '.join(diffs)}")
+    target = int(total_timesteps if total_timesteps is not None else (cfg or saved).total_timesteps)
+    ckpt = latest_checkpoint(run_dir)
+    if ckpt is None:
+        raise ValueError(f"--resume: {run_dir} has no checkpoint (checkpoints/model_<N>_steps.zip, or "
+                         f"{MODEL_FILE} with {run_dir.name}/summary.yaml) to resume from")
+    if ckpt.timesteps >= target:
+        raise ValueError(f"--resume: {run_dir} is at {ckpt.timesteps} timesteps already (total_timesteps "
+                         f"{target}): pass --total-timesteps > {ckpt.timesteps}")
+    return dataclasses.replace(saved, total_timesteps=target), ckpt
+
+
+def resume(run_dir: str | Path, cfg: RunConfig | None = None, total_timesteps: int | None = None,
+           command: str | None = None) -> Path:
+    """Continue the run in ``run_dir`` (in place) from its newest checkpoint (module docstring)."""
+    run_dir = Path(run_dir)
+    cfg, ckpt = check_resume(run_dir, cfg, total_timesteps)
+    _train_into(cfg, run_dir, command, ckpt)
+    print(f"run directory: {run_dir}")
+    return run_dir
+
+
+def _build_model(cfg: RunConfig, run_dir: Path, start: Checkpoint | None):
+    """(model, training vec env): a new learner, or the one saved at ``start`` on fresh envs."""
+    algo = cfg.algo_class
+    tb = str(run_dir / "tb") if cfg.tensorboard else None
+    if start is None:
+        env = build_vec_env(cfg, cfg.env_kwargs, cfg.n_envs, cfg.seed)
+        return algo(cfg.policy, env, policy_kwargs=cfg.sb3_policy_kwargs() or None, tensorboard_log=tb,
+                    seed=cfg.seed, verbose=cfg.verbose, device=cfg.device, **cfg.sb3_hyperparams()), env
+    seed = cfg.seed + start.timesteps
+    env = build_vec_env(cfg, cfg.env_kwargs, cfg.n_envs, seed, vecnormalize_path=start.vecnormalize)
+    model = algo.load(str(start.model), env=env, device=cfg.device, tensorboard_log=tb, verbose=cfg.verbose)
+    model.set_random_seed(seed)
+    if start.replay_buffer is not None and hasattr(model, "load_replay_buffer"):
+        model.load_replay_buffer(str(start.replay_buffer))
+    return model, env
+
+
+def _restore_eval_log(cb, path: Path) -> None:
+    """A resumed run's EvalCallback keeps the earlier evaluations (its ``evaluations.npz`` is rewritten
+    whole) and the best mean reward so far (so ``best_model.zip`` is only replaced by a better one)."""
+    if not (isinstance(cb, FixedEpisodesEvalCallback) and path.is_file()):
+        return
+    import numpy as np
+
+    with np.load(path) as d:
+        cb.evaluations_timesteps = [int(t) for t in d["timesteps"]]
+        cb.evaluations_results = [list(r) for r in d["results"]]
+        cb.evaluations_length = [list(r) for r in d["ep_lengths"]]
+    if cb.evaluations_results:
+        cb.best_mean_reward = max(float(np.mean(r)) for r in cb.evaluations_results)
+
+
+def _train_into(cfg: RunConfig, run_dir: Path, command: str | None, start: Checkpoint | None = None) -> None:
     dump_config(cfg, run_dir / CONFIG_FILE)
     cmd = command if command is not None else " ".join(shlex.quote(a) for a in [sys.executable, "-m", "agents.train",
                                                                                  *sys.argv[1:]])
-    (run_dir / COMMAND_FILE).write_text(f"cd {shlex.quote(os.getcwd())} && {cmd}\n")
+    line = f"cd {shlex.quote(os.getcwd())} && {cmd}\n"
+    if start is None:
+        (run_dir / COMMAND_FILE).write_text(line)
+    else:
+        with open(run_dir / COMMAND_FILE, "a") as f:
+            f.write(f"# resumed from {start.timesteps} timesteps:\n{line}")
 
     if cfg.torch_threads is not None:
         torch.set_num_threads(cfg.torch_threads)
-    algo = cfg.algo_class
-    env = build_vec_env(cfg, cfg.env_kwargs, cfg.n_envs, cfg.seed)
+    model, env = _build_model(cfg, run_dir, start)
     eval_env = None
     if cfg.eval.enabled:
         eval_env = build_vec_env(cfg, cfg.eval_env_kwargs(), 1, cfg.eval.seed, vec_env="dummy", training=False,
                                  episodes=held_out_episodes(cfg.eval.n_episodes, cfg.eval.seed, cfg.eval.profiles))
-    model = algo(cfg.policy, env, policy_kwargs=cfg.sb3_policy_kwargs() or None,
-                 tensorboard_log=str(run_dir / "tb") if cfg.tensorboard else None, seed=cfg.seed,
-                 verbose=cfg.verbose, device=cfg.device, **cfg.sb3_hyperparams())
     t0 = time.perf_counter()
     interrupted = False
+    done0 = 0 if start is None else start.timesteps
+    callbacks = _callbacks(cfg, run_dir, eval_env)
+    if start is not None:
+        for cb in callbacks:
+            _restore_eval_log(cb, run_dir / "eval" / "evaluations.npz")
     try:
-        model.learn(total_timesteps=cfg.total_timesteps, callback=_callbacks(cfg, run_dir, eval_env),
-                    progress_bar=cfg.progress_bar, tb_log_name=cfg.algo.upper())
+        model.learn(total_timesteps=cfg.total_timesteps - done0, callback=callbacks,
+                    progress_bar=cfg.progress_bar, tb_log_name=cfg.algo.upper(), reset_num_timesteps=start is None)
     except KeyboardInterrupt:
         interrupted = True
         print(f"\ninterrupted: saving the model at {model.num_timesteps} timesteps to {run_dir}", file=sys.stderr)
@@ -115,8 +199,10 @@ def _train_into(cfg: RunConfig, run_dir: Path, command: str | None) -> None:
         vn = model.get_vec_normalize_env()
         if vn is not None:
             vn.save(str(run_dir / VECNORM_FILE))
+        extra = {} if start is None else {"resumed_from": start.timesteps}
         write_summary(run_dir, algo=cfg.algo, timesteps=int(model.num_timesteps), wall_time_s=round(wall, 1),
-                      steps_per_s=round(model.num_timesteps / max(wall, 1e-9), 1), interrupted=interrupted)
+                      steps_per_s=round((model.num_timesteps - done0) / max(wall, 1e-9), 1), interrupted=interrupted,
+                      **extra)
         env.close()
         if eval_env is not None:
             eval_env.close()
@@ -126,8 +212,9 @@ def _train_into(cfg: RunConfig, run_dir: Path, command: str | None) -> None:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog("mepam-train", "agents.train"),
                                 description=__doc__.split("\n\n")[0])
-    p.add_argument("--config", "-c", required=True,
-                   help=f"YAML run config: a path, or the name of a shipped one ({', '.join(shipped_configs())})")
+    p.add_argument("--config", "-c",
+                   help=f"YAML run config: a path, or the name of a shipped one ({', '.join(shipped_configs())}); "
+                        "required unless --resume")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key (dotted path; value parsed as YAML); repeatable")
     p.add_argument("--total-timesteps", "-n", type=int, help="shortcut for --set total_timesteps=N")
@@ -139,19 +226,45 @@ def build_parser() -> argparse.ArgumentParser:
                         "else runs under the current directory)")
     p.add_argument("--print-config", action="store_true", help="print the resolved config and exit")
     p.add_argument("--overwrite", action="store_true", help="replace an existing run directory")
+    p.add_argument("--resume", metavar="RUN_DIR",
+                   help="continue RUN_DIR in place from its newest checkpoint (config: RUN_DIR/config.yaml, which "
+                        "--config/--set must not change; --total-timesteps may raise the total)")
     return p
 
 
-def config_from_args(args) -> RunConfig:
+def config_from_args(args, source=None) -> RunConfig:
+    """The resolved config: ``source`` (default ``--config``) plus ``--set`` and the shortcuts."""
     overrides = list(args.overrides)
     for key, v in (("total_timesteps", args.total_timesteps), ("seed", args.seed), ("n_envs", args.n_envs)):
         if v is not None:
             overrides.append(([key], v))
-    return parse_config(apply_overrides(load_raw(args.config), overrides))
+    return parse_config(apply_overrides(load_raw(source or args.config), overrides))
+
+
+def _main_resume(args) -> int:
+    try:
+        if args.out is not None or args.overwrite:
+            raise ValueError("--resume continues RUN_DIR in place: do not combine it with --out or --overwrite")
+        run = Path(args.resume)
+        if not (run / CONFIG_FILE).is_file():
+            raise FileNotFoundError(f"--resume: {run} is not a run directory (no {CONFIG_FILE})")
+        cfg = config_from_args(args, args.config or str(run / CONFIG_FILE))
+        check_hyperparams(cfg.hyperparams)
+        check_resume(run, cfg, args.total_timesteps)
+        check_env_kwargs(cfg.env_kwargs, cfg.env_id)
+    except (ConfigError, *USER_ERRORS) as e:
+        return fail(e)
+    _interrupt_on_signals()
+    resume(run, cfg, args.total_timesteps)
+    return 0
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    if args.resume is not None:
+        return _main_resume(args)
+    if args.config is None:
+        return fail("error: --config is required (or --resume RUN_DIR)")
     try:  # every user error: one line on stderr, exit 2, before anything is created (agents.cli)
         cfg = config_from_args(args)
         check_hyperparams(cfg.hyperparams)
