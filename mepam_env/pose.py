@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._rotation import rotation_angle
+from .validation import real_array
 from .params import DEFAULT_PARAMS, MEPaMParams
 
 
@@ -56,6 +57,9 @@ class Pose:
     rotation: np.ndarray
 
     def __post_init__(self) -> None:
+        if real_array(self.position) is None or real_array(self.rotation) is None:  # no bool/complex/str casts
+            raise TypeError(f"Pose.position and Pose.rotation must hold real numbers, got {self.position!r}, "
+                            f"{self.rotation!r}")
         p = np.array(self.position, dtype=np.float64).reshape(-1)
         r = np.array(self.rotation, dtype=np.float64)
         if p.shape != (3,) or not np.all(np.isfinite(p)):

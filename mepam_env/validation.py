@@ -96,13 +96,23 @@ def positive(owner: str, name: str, value, unit: str = "") -> float:
     return scalar(owner, name, value, lo=0.0, lo_open=True, unit=unit)
 
 
+def real_array(value) -> np.ndarray | None:
+    """``value`` as a float64 array when it holds only real numbers (Python or numpy ints and floats),
+    else None: bools, complex numbers (whose imaginary part a cast would drop), strings and objects."""
+    try:
+        raw = value if isinstance(value, np.ndarray) else np.asarray(value)
+    except (TypeError, ValueError):
+        return None
+    if raw.dtype.kind not in "fiu":
+        return None
+    return raw.astype(np.float64, copy=False)
+
+
 def vec3(owner: str, name: str, value, unit: str = "", *, unit_norm: bool = False,
          nonneg_entries: bool = False, positive_entries: bool = False) -> tuple[float, float, float]:
     """Three finite floats as a tuple; optionally normalised (non-zero required) or sign-checked."""
-    try:
-        a = np.asarray(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        a = np.array([])
+    a = real_array(value)
+    a = np.array([]) if a is None else a.reshape(-1)
     u = f" ({unit})" if unit else ""
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise ValueError(f"{_label(owner, name)} must be 3 finite numbers{u}, got {value!r}")
@@ -120,10 +130,8 @@ def vec3(owner: str, name: str, value, unit: str = "", *, unit_norm: bool = Fals
 
 def rotation(owner: str, name: str, value) -> tuple[tuple[float, ...], ...]:
     """A 3x3 rotation matrix (orthonormal within 1e-6, det +1) as a tuple of row tuples."""
-    try:
-        r = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        r = np.zeros((0,))
+    r = real_array(value)
+    r = np.zeros((0,)) if r is None else r
     if r.shape != (3, 3) or not np.all(np.isfinite(r)) or np.abs(r.T @ r - np.eye(3)).max() > 1e-6 \
             or np.linalg.det(r) < 0.0:
         raise ValueError(f"{_label(owner, name)} must be a 3x3 rotation matrix (orthonormal within 1e-6, det +1)")

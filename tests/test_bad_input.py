@@ -139,3 +139,151 @@ def test_train_cli_refuses_existing_run_dir(tmp_path):
 def test_evaluate_cli_zero_episodes(tmp_path):
     r = _cli(["agents.evaluate", "--baseline", "zero", "--episodes", "0"], tmp_path)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--episodes" in r.stderr
+
+
+# --------------------------------------------------------------------------- jacobian, registries, step, reset
+real_arrays = st.one_of(
+    hnp.arrays(st.sampled_from([np.float64, np.float32, np.float16]), hnp.array_shapes(max_dims=2, max_side=7),
+               elements=st.floats(-1e3, 1e3, width=16)),
+    hnp.arrays(st.sampled_from([np.int64, np.int8]), hnp.array_shapes(max_dims=2, max_side=7),
+               elements=st.integers(-100, 100)))
+odd_arrays = hnp.arrays(st.sampled_from([np.bool_, np.complex128, np.dtype("U2"), np.dtype(object)]),
+                        st.sampled_from([(6,), (3,), (6, 1)]))
+anything = st.one_of(junk, real_arrays, odd_arrays, hnp.arrays(np.float64, st.just((6,)), elements=floats))
+
+
+def _q_home():
+    from mepam_env.kinematics import home_pose
+
+    return inverse_kinematics(home_pose())
+
+
+@given(anything, st.sampled_from(["q", "pose", "params", "check_pose"]))
+def test_jacobian_rejects_junk(x, which):
+    from mepam_env.kinematics import home_pose, jacobian
+
+    args = {"q": _q_home(), "pose": home_pose(), "params": None, "check_pose": True}
+    args[which] = x
+    try:
+        j = jacobian(args["q"], args["pose"], args["params"], args["check_pose"])
+    except (ValueError, TypeError) as e:  # SingularityError / KinematicsError are ValueErrors
+        assert which in str(e) or "singular" in str(e) or "assembly mode" in str(e), str(e)
+    else:
+        assert j.shape == (6, 6) and np.all(np.isfinite(j))
+
+
+def _named(e: Exception, *names) -> bool:
+    return any(n in str(e) for n in names)
+
+
+@given(st.data())
+def test_make_virtual_env_rejects_junk(data):
+    from dataclasses import fields
+
+    from mepam_env.haptics import VIRTUAL_ENVS, make_virtual_env
+
+    name = data.draw(st.one_of(st.sampled_from(sorted(VIRTUAL_ENVS)), junk), label="name")
+    if not isinstance(name, str) or name not in VIRTUAL_ENVS:
+        with pytest.raises((ValueError, TypeError), match="virtual environment"):
+            make_virtual_env(name)
+        return
+    field = data.draw(st.sampled_from([f.name for f in fields(VIRTUAL_ENVS[name])] + ["dt_s"]), label="field")
+    value = data.draw(anything, label="value")
+    try:
+        venv = make_virtual_env(name, **{field: value})
+    except (ValueError, TypeError) as e:
+        assert _named(e, field), str(e)
+    else:
+        w = venv.wrench(np.array([0.0, 0.0, 0.2]), np.zeros(3), np.eye(3), np.zeros(3))
+        assert np.all(np.isfinite(w))
+
+
+@given(st.data())
+def test_make_profile_rejects_junk(data):
+    from dataclasses import fields
+
+    from mepam_env.haptics import PROFILES, make_profile
+
+    name = data.draw(st.one_of(st.sampled_from(sorted(PROFILES)), junk), label="name")
+    if not isinstance(name, str) or name not in PROFILES:
+        with pytest.raises((ValueError, TypeError), match="profile"):
+            make_profile(name)
+        return
+    field = data.draw(st.sampled_from([f.name for f in fields(PROFILES[name]) if f.name != "rng"]), label="field")
+    value = data.draw(anything, label="value")
+    try:
+        prof = make_profile(name, rng=np.random.default_rng(0), **{field: value})
+    except (ValueError, TypeError) as e:
+        assert _named(e, field), str(e)
+    else:
+        for t in (0.0, 0.37, 1.9):
+            cmd = prof.command(t)
+            assert np.all(np.isfinite(cmd.force_n)) and np.all(np.isfinite(cmd.moment_nm))
+
+
+_ENV = []
+
+
+def _env():
+    if not _ENV:
+        import gymnasium as gym
+
+        import mepam_env
+
+        _ENV.append(gym.make(mepam_env.ENV_ID, disable_env_checker=True).unwrapped)
+        _ENV[0].reset(seed=0)
+    return _ENV[0]
+
+
+@given(st.one_of(anything, hnp.arrays(np.float64, st.just((6,)), elements=st.floats(-1e6, 1e6))))
+def test_step_rejects_malformed_actions(action):
+    env = _env()
+    try:
+        obs, r, term, trunc, info = env.step(action)
+    except (ValueError, TypeError) as e:
+        assert "action" in str(e), str(e)
+        return
+    a = np.asarray(action, dtype=np.float64).reshape(-1)
+    assert a.shape == (6,) and np.all(np.isfinite(a))  # only 6 finite real numbers are stepped
+    assert info["action_clipped"] == int(np.sum(np.abs(a) > 1.0))  # clipped, and counted
+    assert np.all(np.isfinite(obs)) and np.isfinite(r)
+    if term or trunc:
+        env.reset(seed=0)
+
+
+@given(st.one_of(junk, st.dictionaries(st.sampled_from(["task", "profile", "pose", "device", "bogus"]), anything,
+                                       min_size=1, max_size=2)))
+def test_reset_rejects_malformed_options(options):
+    env = _env()
+    try:
+        obs, info = env.reset(seed=1, options=options)
+    except (ValueError, TypeError) as e:
+        assert "option" in str(e), str(e)
+    else:
+        assert np.all(np.isfinite(obs)) and info["estimate_ok"]
+
+
+@given(st.one_of(junk, st.integers(-5, 2**70)))
+def test_reset_rejects_junk_seed(seed):
+    env = _env()
+    try:
+        env.reset(seed=seed)
+    except (ValueError, TypeError) as e:
+        assert "seed" in str(e), str(e)
+    else:
+        assert seed is None or (int(seed) == seed and seed >= 0)
+
+
+@given(hnp.arrays(np.float64, st.just((3, 3)), elements=floats), st.floats(0.0, 1.0))
+def test_tracking_gate_never_accepts_non_finite(vertices, dt_s):
+    from mepam_env.control.tracking_gate import TrackingGate
+
+    home = np.array([[0.05, 0.0, 0.2], [-0.025, 0.043, 0.2], [-0.025, -0.043, 0.2]])
+    gate = TrackingGate()
+    gate.reset(0.0, home)
+    for k in range(6):  # a first rejection, then enough for the re-acquisition rule to be tried
+        ok = gate.check(dt_s + 0.004 * k, vertices)
+        assert gate.reason in ("ok", "jump", "reacquired")
+        if not np.all(np.isfinite(vertices)):
+            assert not ok and gate.reason == "jump"
+        assert ok == (gate.reason != "jump")

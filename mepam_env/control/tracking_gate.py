@@ -230,6 +230,6 @@ class TrackingGate:
         ts, xs = list(self._rej_t), list(self._rej_x)
         for j in range(1, len(ts)):
             pred, bound = predict_vertices(ts[:j], xs[:j], ts[j], self.params)
-            if max_vertex_distance_m(xs[j], pred) > bound:
+            if not max_vertex_distance_m(xs[j], pred) <= bound:  # NaN is never consistent
                 return False
         return True

@@ -80,4 +80,6 @@ def as_action_array(action) -> np.ndarray:
             a = None
     if a is None or a.dtype.kind not in "fiu":
         raise TypeError(f"action must be 6 real numbers (a float array of shape (6,)), got {action!r}")
+    if a.dtype.kind == "f" and a.dtype not in (np.float32, np.float64):  # float16 / longdouble: no kernel
+        a = a.astype(np.float64)
     return a

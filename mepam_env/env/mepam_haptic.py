@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from .. import validation as _v
 from ..control import POSE_SOURCES, GravityModel, HapticController, make_pose_source
 from ..kinematics import _kernels as KK
 from ..kinematics.home import home_centroid, home_pose
@@ -309,6 +310,8 @@ class MEPaMHapticEnv(gym.Env):
         6-vector ``[x, y, z, phi, theta, psi]`` of B_1; no reset noise is added), ``"device"``
         (a :class:`~mepam_env.device.TrueDevice` for this episode; the env must have been built
         with ``device_errors``). Unknown keys and invalid values raise ``ValueError``."""
+        if seed is not None:  # numpy integers too; junk: TypeError / ValueError naming seed (not gymnasium's Error)
+            seed = _v.integer("", "seed", seed, lo=0)
         super().reset(seed=seed)
         opts = parse_reset_options(options, self.params)
         self._check_time_limit()

@@ -21,6 +21,7 @@ from ..kinematics import KinematicsError, inverse_kinematics
 from ..kinematics import _kernels as KK
 from ..params import MEPaMParams
 from ..pose import Pose
+from ..validation import real_array
 from ..sim import HandParams
 
 TRAIN_PROFILES = ("push_into_wall", "step", "pulse_train", "sine", "band_limited_random", "follow_path")
@@ -153,7 +154,10 @@ def parse_reset_options(options, params: MEPaMParams) -> dict:
         pose = options["pose"]
         if not isinstance(pose, Pose):
             try:
-                pose = Pose.from_vector(np.asarray(pose, dtype=np.float64).reshape(6))
+                vec = real_array(pose)  # bool / complex / strings: refused, not cast
+                if vec is None:
+                    raise TypeError("not real numbers")
+                pose = Pose.from_vector(vec.reshape(6))
             except (TypeError, ValueError) as e:
                 raise ValueError(f"options['pose'] must be a Pose or 6 finite numbers [x, y, z, phi, theta, psi] "
                                  f"(m, rad), got {options['pose']!r}") from e

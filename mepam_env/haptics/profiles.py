@@ -182,6 +182,8 @@ def make_profile(name: str, rng: np.random.Generator | None = None, **kwargs) ->
     Raises:
         ValueError: unknown name, unknown parameter, or a parameter out of range.
     """
+    if not isinstance(name, str):
+        raise TypeError(f"name must be a profile name (a str, one of {', '.join(PROFILES)}), got {name!r}")
     if name not in PROFILES:
         raise ValueError(f"unknown profile {name!r}; valid names: {', '.join(PROFILES)}")
     cls = PROFILES[name]

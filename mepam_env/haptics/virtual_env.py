@@ -65,6 +65,9 @@ def make_virtual_env(name: str, *, dt_s: float = DEFAULT_CONTROL_DT_S, **kwargs)
     Raises:
         ValueError: unknown name, unknown parameter, or a parameter out of range.
     """
+    if not isinstance(name, str):
+        raise TypeError(f"name must be a virtual environment name (a str, one of {', '.join(VIRTUAL_ENVS)}), "
+                        f"got {name!r}")
     if name not in VIRTUAL_ENVS:
         raise ValueError(f"unknown virtual environment {name!r}; valid names: {', '.join(VIRTUAL_ENVS)}")
     cls = VIRTUAL_ENVS[name]

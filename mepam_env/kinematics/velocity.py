@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import validation as _v
 from ..geometry import DeviceGeometry
 from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..pose import Pose
@@ -50,10 +51,21 @@ class JacobianMatrices:
 
 
 def _q(q) -> np.ndarray:
-    qa = np.asarray(q, dtype=np.float64).reshape(-1)
+    qa = _v.real_array(q)
+    if qa is None:  # bool, complex, strings, objects: not angles
+        raise TypeError(f"q must be 6 finite actuator angles in rad (real numbers), got {q!r}")
+    qa = qa.reshape(-1)
     if qa.shape != (6,) or not np.all(np.isfinite(qa)):
         raise ValueError(f"q must be 6 finite actuator angles in rad, got {q!r}")
     return qa
+
+
+def _params(params) -> MEPaMParams:
+    if params is None:
+        return DEFAULT_PARAMS
+    if not isinstance(params, (MEPaMParams, DeviceGeometry)):
+        raise TypeError(f"params must be a MEPaMParams, a DeviceGeometry or None, got {type(params).__name__}")
+    return params
 
 
 POSE_CONSISTENCY_M = 1e-6
@@ -82,8 +94,10 @@ def jacobian_matrices(q, pose: Pose | None = None, params: MEPaMParams | None = 
     """J_S, J_P, J and condition numbers at ``q``; ``pose`` picks the assembly mode (and must be a
     pose that ``q`` reaches: ValueError otherwise, see :data:`POSE_CONSISTENCY_M`; ``check_pose=False``
     skips that check, for studies of J_P alone, which depends on the pose only)."""
-    p = params or DEFAULT_PARAMS
+    p = _params(params)
     qa = _q(q)
+    if not isinstance(check_pose, (bool, np.bool_)):
+        raise TypeError(f"check_pose must be True or False, got {check_pose!r}")
     if pose is None:
         pose = forward_kinematics(qa, p)
     elif not isinstance(pose, Pose):
@@ -129,7 +143,7 @@ def torques_from_wrench(q, pose: Pose, wrench, params: MEPaMParams | None = None
 
     ``ok`` is False (and tau zeros) at a singular J_P. Fast path for control loops.
     """
-    p = params or DEFAULT_PARAMS
+    p = _params(params)
     j = np.empty((6, 6))
     if isinstance(p, DeviceGeometry):
         status = DK.full_jacobian(_q(q), pose.vertices(p), p.packed(), j)
