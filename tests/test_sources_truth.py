@@ -56,8 +56,12 @@ def test_encoder_source_is_the_fk_of_the_angles_and_tracks_the_mode():
 
 
 def test_camera_rate_and_latency_hold_the_estimate():
-    """VisionPose at 100 Hz with 5 ms latency: the frame captured at t = 10 ms is held from 15 ms."""
-    src = VisionPose(P, DEFAULT_CAMERA, rate_hz=100.0, latency_s=0.005, noise="none")
+    """VisionPose at 100 Hz with 5 ms latency: the frame captured at t = 10 ms is held from 15 ms.
+    The device teleports here, which the tracking gate would reject: it is off."""
+    from mepam_env.control.tracking_gate import TrackingGateParams
+
+    src = VisionPose(P, DEFAULT_CAMERA, rate_hz=100.0, latency_s=0.005, noise="none",
+                     gate_params=TrackingGateParams(enabled=False))
     home = home_pose(P)
     src.reset(home, inverse_kinematics(home, P), 0.0, np.random.default_rng(0))
     moved = sample_workspace_poses(np.random.default_rng(4), 1, P)[0]
