@@ -109,12 +109,10 @@ class TrackingGateParams:
         object.__setattr__(self, "enabled", _v.boolean(o, "enabled", self.enabled))
 
 
-def predict_vertices(times_s, vertices, t_s: float, p: TrackingGateParams) -> tuple[np.ndarray | None, float]:
-    """Prediction of the (3, 3) vertices at ``t_s`` from estimates ``vertices[j]`` at ``times_s[j]``
-    (oldest first) and its bound (m); ``(None, inf)`` without estimates."""
+def best_fit_weights(times_s, t_s: float, p: TrackingGateParams) -> tuple[list[float] | None, float]:
+    """Weights of the last ``len(w)`` estimates for the prediction at ``t_s`` (None: hold the last one)
+    and the bound (m) of the fit length with the smallest bound (module docstring)."""
     n = len(times_s)
-    if n == 0:
-        return None, math.inf
     best_bound = math.sqrt(2.0) * p.noise_m + p.max_speed_m_s * max(t_s - times_s[-1], 0.0)
     best_w: list[float] | None = None
     for m in range(2, min(n, p.history) + 1):
@@ -128,13 +126,26 @@ def predict_vertices(times_s, vertices, t_s: float, p: TrackingGateParams) -> tu
             0.5 * p.max_accel_m_s2 * abs(sum(wj * x * x for wj, x in zip(w, tau)))
         if bound < best_bound:
             best_bound, best_w = bound, w
-    if best_w is None:
-        return np.array(vertices[-1], dtype=np.float64), best_bound
-    m = len(best_w)
-    pred = np.zeros((3, 3))
-    for wj, v in zip(best_w, list(vertices)[n - m:]):
-        pred += wj * v
-    return pred, best_bound
+    return best_w, best_bound
+
+
+def _combine(w: list[float] | None, vertices) -> np.ndarray:
+    if w is None:
+        return np.array(vertices[-1], dtype=np.float64)
+    n, m = len(vertices), len(w)
+    pred = w[0] * vertices[n - m]
+    for j in range(1, m):
+        pred = pred + w[j] * vertices[n - m + j]
+    return pred
+
+
+def predict_vertices(times_s, vertices, t_s: float, p: TrackingGateParams) -> tuple[np.ndarray | None, float]:
+    """Prediction of the (3, 3) vertices at ``t_s`` from estimates ``vertices[j]`` at ``times_s[j]``
+    (oldest first) and its bound (m); ``(None, inf)`` without estimates."""
+    if len(times_s) == 0:
+        return None, math.inf
+    w, bound = best_fit_weights(times_s, t_s, p)
+    return _combine(w, vertices), bound
 
 
 def max_vertex_distance_m(a: np.ndarray, b: np.ndarray) -> float:
@@ -163,6 +174,7 @@ class TrackingGate:
         self.innovation_m = 0.0
         self.bound_m = math.inf
         self.n_checked = self.n_rejected = self.n_reacquired = 0
+        self._cache: dict = {}
 
     def reset(self, t_s: float | None = None, vertices: np.ndarray | None = None) -> None:
         """Forget the track; start it from ``vertices`` at ``t_s`` when given (a calibrated start)."""
@@ -175,13 +187,22 @@ class TrackingGate:
 
     def _accept(self, t_s: float, vertices: np.ndarray) -> None:
         self._t.append(t_s)
-        self._x.append(np.array(vertices, dtype=np.float64).reshape(3, 3))
+        self._x.append(np.array(vertices, dtype=np.float64).reshape(3, 3))  # a copy: callers reuse buffers
         self._rej_t.clear()
         self._rej_x.clear()
 
     def predict(self, t_s: float) -> tuple[np.ndarray | None, float]:
-        """The track's predicted vertices at ``t_s`` and the bound (m)."""
-        return predict_vertices(self._t, self._x, t_s, self.params)
+        """The track's predicted vertices at ``t_s`` and the bound (m). The fit weights depend only on the
+        frame times relative to ``t_s``: cached per pattern (to 0.1 us), as a camera repeats them."""
+        if not self._t:
+            return None, math.inf
+        key = tuple(round((tj - t_s) * 1e7) for tj in self._t)
+        hit = self._cache.get(key)
+        if hit is None:
+            hit = best_fit_weights(self._t, t_s, self.params)
+            if len(self._cache) < 512:
+                self._cache[key] = hit
+        return _combine(hit[0], self._x), hit[1]
 
     def check(self, t_s: float, vertices: np.ndarray, reference: np.ndarray | None = None) -> bool:
         """Test the estimate ``vertices`` (3, 3) of the frame captured at ``t_s``; ``reference``: the
