@@ -260,3 +260,29 @@ def test_fused_source_tests_vision_against_the_encoders():
         else:
             assert inner.ok, (k, inner.reason, inner.gate.innovation_m, inner.gate.bound_m)
         assert np.linalg.norm(src.vertices - path[k].vertices(), axis=1).max() < 5e-3
+
+
+def test_tracked_benchmark_counts_on_a_short_sequence():
+    """The benchmark's tracked loops on 0.4 s of the 0.2 m/s line (no env): clean gaussian 0.3 px
+    frames all pass; with 60 % of the frames corrupted by a 10-30 px parallel shift (errors of
+    several mm, all ok for the single-frame test), the gate lets none through with error > 5 mm."""
+    from agents.benchmark import integrity as I
+    from agents.benchmark import integrity_tracked as T
+
+    dt = 0.004
+    path = _line_path(101, dt)
+    traj = [("line", np.arange(101) * dt, path)]
+    rng = np.random.default_rng(0)
+    row = T.clean_rows(traj, {"g": ("gaussian", 0.3)}, rng)[0]
+    assert row[1] == 100 and row[3] == "0.000 %" and row[-1] == "100.000 %"
+
+    def shift(kind, lines, segs, r):
+        out = lines.copy()
+        out[1, 0] = I._moved(segs[1][0], 20.0, 20.0)
+        return out
+
+    # p_corrupt 1: every other frame (never two in a row)
+    stats = T.corrupted_rows(traj, ["shift"], shift, I._segments, 1, 5e-3, rng, p_corrupt=1.0)["shift"]
+    n, single_ok, single_bad, gated_ok, gated_bad = stats
+    assert n >= 40 and single_ok == n and single_bad >= n // 2  # the single-frame test passes them
+    assert gated_bad == 0 and gated_ok < single_ok

@@ -91,7 +91,8 @@ def clean_rows(trajs, noises: dict, rng: np.random.Generator) -> list[list]:
     return rows
 
 
-def corrupted_rows(trajs, kinds, corrupt, segments, passes: int, bad_m: float, rng: np.random.Generator):
+def corrupted_rows(trajs, kinds, corrupt, segments, passes: int, bad_m: float, rng: np.random.Generator,
+                   p_corrupt: float = CORRUPT_P):
     cam = DEFAULT_CAMERA
     est = LineEstimator(cam)  # paper noise: the default line_sigma_px
     stats = {k: [0, 0, 0, 0, 0] for k in kinds}  # N, single ok, silent single, gated ok, silent gated
@@ -105,7 +106,7 @@ def corrupted_rows(trajs, kinds, corrupt, segments, passes: int, bad_m: float, r
                 pose, t = poses[j], times[j]
                 lines = leg_edge_lines(pose, cam, noise="paper")
                 kind = None
-                if j > HISTORY and not last_corrupt and rng.random() < CORRUPT_P:
+                if j > HISTORY and not last_corrupt and rng.random() < p_corrupt:
                     kind = kinds[int(rng.integers(len(kinds)))]
                     lines = corrupt(kind, lines, segments(pose, cam), rng)
                 last_corrupt = kind is not None

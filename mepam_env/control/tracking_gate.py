@@ -149,16 +149,19 @@ def predict_vertices(times_s, vertices, t_s: float, p: TrackingGateParams) -> tu
 
 
 def max_vertex_distance_m(a: np.ndarray, b: np.ndarray) -> float:
-    """max_i |a_i - b_i| over the rows of two (3, 3) vertex arrays (m)."""
+    """max_i |a_i - b_i| over the rows of two (3, 3) vertex arrays (m); NaN if any entry is NaN."""
     d = a - b
-    return math.sqrt(max(float(d[0] @ d[0]), float(d[1] @ d[1]), float(d[2] @ d[2])))
+    s0, s1, s2 = float(d[0] @ d[0]), float(d[1] @ d[1]), float(d[2] @ d[2])
+    if not (s0 == s0 and s1 == s1 and s2 == s2):  # NaN (Python's max would skip it)
+        return math.nan
+    return math.sqrt(max(s0, s1, s2))
 
 
 class TrackingGate:
     """Accept or reject each new estimate of a tracked platform (module docstring).
 
-    Attributes (after :meth:`check`): ``reason`` (``"ok"``, ``"reacquired"``, ``"jump"``,
-    ``"encoders"``), ``innovation_m`` (max-vertex distance to the prediction or the encoders'
+    Attributes (after :meth:`check`): ``reason`` (``"ok"``, ``"reacquired"``, ``"jump"`` (also for a
+    non-finite estimate), ``"encoders"``), ``innovation_m`` (max-vertex distance to the prediction or the encoders'
     pose, m), ``bound_m``; counters ``n_checked``, ``n_rejected``, ``n_reacquired``.
     """
 
@@ -217,11 +220,15 @@ class TrackingGate:
         if reference is not None:
             self.innovation_m = max_vertex_distance_m(vertices, reference)
             self.bound_m = p.encoder_bias_m + p.noise_m
-            if self.innovation_m <= self.bound_m:
+            if self.innovation_m <= self.bound_m:  # False for NaN
                 self.reason = "ok"
                 self._accept(t_s, vertices)
                 return True
             self.reason = "encoders"
+            self.n_rejected += 1
+            return False
+        if not np.all(np.isfinite(vertices)):  # never accepted, never a re-acquisition candidate
+            self.reason, self.innovation_m, self.bound_m = "jump", math.nan, math.nan
             self.n_rejected += 1
             return False
         pred, self.bound_m = self.predict(t_s)
