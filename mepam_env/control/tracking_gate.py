@@ -45,8 +45,9 @@ from .. import validation as _v
 from ..vision.noise import parse_noise
 
 #: Max-vertex error (m) of one clean closed-form estimate that 99.9 % of the estimates stay under,
-#: per noise model (``python -m agents.benchmark integrity``, "clean lines" rows, p99.9 column;
-#: 2,000 workspace poses): paper 2.1 mm; gaussian 0.65 mm per px of point sigma.
+#: per noise model (``python -m agents.benchmark integrity``, "clean lines" rows, p99.9 column,
+#: 1,000 workspace poses; 2,000 poses gave the same): paper 2.11 mm; gaussian 0.18 mm at 0.3 px,
+#: 0.55-0.64 mm at 1 px, i.e. 0.65 mm per px of point sigma.
 PAPER_NOISE_M = 2.1e-3
 GAUSSIAN_NOISE_M_PER_PX = 0.65e-3
 #: The rendered 640 x 480 frames through ``extract_leg_lines``: ~3x the largest error of 150
