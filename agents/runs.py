@@ -273,7 +273,8 @@ class Checkpoint:
     ``vecnormalize`` and ``replay_buffer`` (.pkl paths, None when not saved)."""
 
     def __init__(self, timesteps: int, model: Path, vecnormalize: Path | None, replay_buffer: Path | None) -> None:
-        self.timesteps, self.model, self.vecnormalize, self.replay_buffer = timesteps, model, vecnormalize, replay_buffer
+        self.timesteps, self.model = timesteps, model
+        self.vecnormalize, self.replay_buffer = vecnormalize, replay_buffer
 
     def __repr__(self) -> str:
         return f"Checkpoint({self.timesteps} timesteps, {self.model})"

@@ -233,7 +233,8 @@ class VisionImagePose(CameraPose):
 
     def __init__(self, params, camera, rate_hz=250.0, latency_s=0.004, image_size=(640, 480),
                  gate_params=None) -> None:
-        super().__init__(params, camera, rate_hz, latency_s, gate_params or TrackingGateParams(noise_m=IMAGE_NOISE_M))
+        super().__init__(params, camera, rate_hz, latency_s,
+                         gate_params or TrackingGateParams(noise_m=IMAGE_NOISE_M))
         self.image_camera = camera.scaled(*image_size)
         self.estimator = LineEstimator(self.image_camera, params)
         self.image_size = tuple(int(x) for x in image_size)
