@@ -20,8 +20,10 @@ statistics and, when saved, the replay buffer) up to ``total_timesteps`` (``--to
 raise it; the learning-rate schedules continue). The resolved config (``RUN_DIR/config.yaml``, or
 ``--config``, plus ``--set``) must equal the run's except ``total_timesteps``; a run directory with
 no checkpoint, a different config, or one already at ``total_timesteps`` is refused with one line
-(exit 2). The resumed part's envs are seeded ``seed + N`` (fresh episodes, N the checkpoint's
-timesteps); ``summary.yaml`` says ``resumed_from: N``; ``command.txt`` gets the resume command.
+(exit 2). A run killed outright (SIGKILL, power) never renamed its staging directory
+``.NAME.partial-XXXX`` (next to NAME): resume that one (the refusal for NAME names it). The
+resumed part's envs are seeded ``seed + N`` (fresh episodes, N the checkpoint's timesteps);
+``summary.yaml`` says ``resumed_from: N``; ``command.txt`` gets the resume command.
 """
 
 from __future__ import annotations
@@ -96,13 +98,20 @@ def train(cfg: RunConfig, run_dir: str | Path | None = None, command: str | None
     return final_dir
 
 
+def _not_a_run_dir(run_dir: Path) -> FileNotFoundError:
+    """The refusal for a directory without config.yaml; names a killed run's staging directory if any."""
+    partial = sorted(run_dir.parent.glob(f".{run_dir.name}.partial-*")) if run_dir.parent.is_dir() else []
+    hint = f"; a run killed before its end left {partial[-1]}: --resume that directory" if partial else ""
+    return FileNotFoundError(f"--resume: {run_dir} is not a run directory (no {CONFIG_FILE}){hint}")
+
+
 def check_resume(run_dir: str | Path, cfg: RunConfig | None = None,
                  total_timesteps: int | None = None) -> tuple[RunConfig, Checkpoint]:
     """The config to resume ``run_dir`` with (its own, ``total_timesteps`` replaced when given) and the
     checkpoint to start from; ValueError / FileNotFoundError (one line each) when it cannot be resumed."""
     run_dir = Path(run_dir)
     if not (run_dir / CONFIG_FILE).is_file():
-        raise FileNotFoundError(f"--resume: {run_dir} is not a run directory (no {CONFIG_FILE})")
+        raise _not_a_run_dir(run_dir)
     saved = load_run_config(run_dir)
     if cfg is not None:
         diffs = config_differences(saved, cfg)
@@ -247,7 +256,7 @@ def _main_resume(args) -> int:
             raise ValueError("--resume continues RUN_DIR in place: do not combine it with --out or --overwrite")
         run = Path(args.resume)
         if not (run / CONFIG_FILE).is_file():
-            raise FileNotFoundError(f"--resume: {run} is not a run directory (no {CONFIG_FILE})")
+            raise _not_a_run_dir(run)
         cfg = config_from_args(args, args.config or str(run / CONFIG_FILE))
         check_hyperparams(cfg.hyperparams)
         check_resume(run, cfg, args.total_timesteps)

@@ -98,6 +98,10 @@ def test_resume_refusals(tmp_path, capsys):
     _one_error_line(capsys, "differs", "hyperparams.gamma: 0.98 != 0.5")
     assert main(["--resume", str(run), "--config", PPO]) == 2  # the shipped config is not the tiny one
     _one_error_line(capsys, "differs", "n_envs: 1 != 2")
+    killed = tmp_path / ".gone.partial-abc123"  # the staging directory of a run killed outright
+    killed.mkdir()
+    assert main(["--resume", str(tmp_path / "gone")]) == 2
+    _one_error_line(capsys, "not a run directory", str(killed))
     assert main(["--resume", str(run), "--out", str(tmp_path / "x")]) == 2
     _one_error_line(capsys, "--out")
     assert _listing(run) == before
