@@ -64,8 +64,8 @@ def boolean(owner: str, name: str, value) -> bool:
 def choice(owner: str, name: str, value, options) -> object:
     """``value`` if it is one of ``options``, else ``ValueError`` listing them."""
     try:
-        ok = value in options
-    except TypeError:
+        ok = bool(value in options)
+    except (TypeError, ValueError):  # unhashable, or an array (ambiguous truth value)
         ok = False
     if not ok:
         raise ValueError(f"{_label(owner, name)} must be one of {tuple(options)}, got {value!r}")

@@ -107,7 +107,7 @@ class FollowPath(Profile):
 
     def __post_init__(self) -> None:
         o = "FollowPath"
-        if self.shape not in ("circle", "line"):
+        if not (isinstance(self.shape, str) and self.shape in ("circle", "line")):  # not an array's ambiguous truth
             raise ValueError(f"FollowPath.shape must be 'circle' or 'line', got {self.shape!r}")
         object.__setattr__(self, "start_m", _v.vec3(o, "start_m", self.start_m, "m"))
         object.__setattr__(self, "size_m", _v.scalar(o, "size_m", self.size_m, lo=0.0, hi=0.2, lo_open=True,
