@@ -1,12 +1,15 @@
-"""``env`` mode: simulation speed of MEPaM-Haptic-v0 vs Gymnasium's Reacher-v5, and a robustness sweep.
+"""``env`` mode: simulation speed of MEPaM-Haptic vs Gymnasium's Reacher-v5, and a robustness sweep.
 
 Speed: every configuration is built with ``gymnasium.make(id, disable_env_checker=True, **kwargs)``
-(so both environments carry the same wrappers), reset with a seed, warmed up, then timed over
-``n`` steps of ``action_space.sample()`` with a reset whenever an episode ends (the reset is
-inside the timed loop). Steps/s is the best of several repeats; the MEPaM reference
-configuration (plucker observations, 1 kHz, vision pose source, default 'paper' noise) and
-Reacher-v5 are timed alternately, repeat by repeat, so that machine load hits both alike.
-The real-time factor is steps/s divided by the control rate (1 kHz: 1 step = 1 ms simulated).
+(so both environments carry the same wrappers: the registered ``TimeLimit`` and ``OrderEnforcing``),
+reset with a seed, warmed up, then timed over ``n`` steps of ``action_space.sample()`` with a reset
+whenever an episode ends (the reset is inside the timed loop). Each MEPaM configuration is timed
+*interleaved* with one Reacher-v5 instance in the same process, repeat by repeat, in CPU time of the
+thread (``time.thread_time``), so that machine load and frequency changes hit both alike; the figure
+of merit is the median over the repeats of the per-repeat ratio (MEPaM steps per CPU second /
+Reacher's). Steps per CPU second are the medians of the repeats. The real-time factor is steps/s
+divided by the control rate (1 kHz: 1 step = 1 ms simulated). Reproduce with the command printed
+at the top of the table (``python -m agents.benchmark env --skip-sweep``).
 
 Robustness: random-action steps split over obs modes x action modes (pose sources rotated
 across the cells, each env drawing its task from all virtual environments and its profile
@@ -20,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import statistics
 import time
 import traceback
 from collections import Counter
@@ -27,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-import mepam_env  # noqa: F401  (registers MEPaM-Haptic-v0 for gym.make)
+import mepam_env  # noqa: F401  (registers MEPaM-Haptic-v0/v1 for gym.make)
 from mepam_env.env import MEPaMHapticEnv
 from mepam_env.haptics import DEFAULT_CONTROL_DT_S, list_profiles, list_virtual_envs
 
@@ -37,43 +41,48 @@ from . import report as R
 from .optional import has_image_extraction
 
 TARGET_STEPS_PER_S = 10_000.0
-TARGET_RATIO = 0.4
+TARGET_RATIO = 0.7
+"""Issue #15: the default configuration at >= 0.7x Reacher-v5's steps per CPU second."""
 MEPAM_ID = mepam_env.ENV_ID
 REFERENCE_ID = "Reacher-v5"
 CONTROL_HZ = 1.0 / DEFAULT_CONTROL_DT_S
 """The env's default control rate (1 kHz: 1 step = 1 ms simulated)."""
+DEFAULT_STEPS, DEFAULT_REPEATS = 3_000, 4
+QUICK_STEPS, QUICK_REPEATS = 1_000, 2
 
 
-def speed_configs(quick: bool, steps: int | None = None) -> list[dict]:
-    """(label, id, kwargs, steps per repeat, repeats) of the speed table; the first two are the pair.
+def speed_configs(quick: bool, steps: int | None = None, repeats: int | None = None) -> list[dict]:
+    """(label, kwargs, steps per repeat, repeats) of the MEPaM rows; the first is the reference
+    configuration (the registered default id with the env's defaults: plucker observations,
+    vision pose source with the paper noise, full info).
 
-    ``steps``: steps per repeat of the pair (default 20,000; quick 2,000); the others scale from it.
+    ``steps``: steps per repeat of the first three rows (default 3,000; quick 1,000); the slow rows
+    scale down from it. ``repeats``: repeats of every row (default 4; quick 2).
     """
-    n, r = (2_000, 2) if quick else (20_000, 3)
-    n = steps or n
+    n = steps or (QUICK_STEPS if quick else DEFAULT_STEPS)
+    r = repeats or (QUICK_REPEATS if quick else DEFAULT_REPEATS)
     cfg = [
-        ("MEPaM plucker / vision (paper)", MEPAM_ID, {}, n, r),
-        (REFERENCE_ID, REFERENCE_ID, {}, n, r),
-        ("MEPaM plucker / oracle", MEPAM_ID, {"pose_source": "oracle"}, max(1, n // 2), r),
-        ("MEPaM plucker / encoder", MEPAM_ID, {"pose_source": "encoder"}, max(1, n // 2), r),
-        ("MEPaM plucker / vision (gaussian 1 px)", MEPAM_ID, {"noise": ("gaussian", 1.0)}, max(1, n // 4), r),
-        ("MEPaM state / vision (paper)", MEPAM_ID, {"obs_mode": "state"}, max(1, n // 2), r),
-        ("MEPaM image 96x72 / vision (paper)", MEPAM_ID, {"obs_mode": "image"}, max(1, n // 10), 2),
+        ("v1 default: plucker / vision (paper)", {}, n, r),
+        ("state obs / vision (paper)", {"obs_mode": "state"}, n, r),
+        ("plucker / oracle", {"pose_source": "oracle"}, n, r),
+        ("plucker / encoder", {"pose_source": "encoder"}, max(1, n // 2), r),
+        ("plucker / vision_fused", {"pose_source": "vision_fused"}, max(1, n // 2), r),
+        ("info_mode=scalars / vision (paper)", {"info_mode": "scalars"}, max(1, n // 2), r),
+        ("plucker / vision (gaussian 1 px)", {"noise": ("gaussian", 1.0)}, max(1, n // 4), r),
+        ("image 96x72 / vision (paper)", {"obs_mode": "image"}, max(1, n // 10), r),
     ]
     if has_image_extraction():
-        cfg.append(("MEPaM plucker / vision_image 640x480", MEPAM_ID, {"pose_source": "vision_image"},
-                    max(20, n // 40), 2))
-    return [dict(label=a, id=b, kwargs=c, steps=d, repeats=e) for a, b, c, d, e in cfg]
+        cfg.append(("plucker / vision_image 640x480", {"pose_source": "vision_image"}, max(20, n // 40), r))
+    return [dict(label=a, id=MEPAM_ID, kwargs=b, steps=c, repeats=d) for a, b, c, d in cfg]
 
 
 class SpeedRun:
-    """One environment, warmed up, timed repeat by repeat (:meth:`time_once`)."""
+    """One environment, warmed up, timed repeat by repeat in CPU time (:meth:`time_once`)."""
 
     def __init__(self, env_id: str, kwargs: dict, seed: int = 0, warmup: int = 200) -> None:
         self.env = make_env(env_id, disable_env_checker=True, **kwargs)
         self.env.reset(seed=seed)
         self.env.action_space.seed(seed)
-        self.best_s_per_step = math.inf
         self.resets = 0
         self._loop(warmup)
 
@@ -86,39 +95,34 @@ class SpeedRun:
                 self.resets += 1
 
     def time_once(self, n: int) -> float:
-        t0 = time.perf_counter()
+        """Steps per CPU second of the thread over ``n`` steps."""
+        t0 = time.thread_time()
         self._loop(n)
-        dt = (time.perf_counter() - t0) / n
-        self.best_s_per_step = min(self.best_s_per_step, dt)
-        return 1.0 / dt
-
-    @property
-    def steps_per_s(self) -> float:
-        return 1.0 / self.best_s_per_step
+        return n / max(time.thread_time() - t0, 1e-9)
 
     def close(self) -> None:
         self.env.close()
 
 
 def measure_speed(configs: list[dict], seed: int = 0) -> list[dict]:
-    """Best-of-repeats steps/s per configuration; the first two configs are timed alternately."""
+    """Per MEPaM configuration: repeats interleaved with one Reacher-v5 run (same number of steps),
+    steps per CPU second of both and the per-repeat ratios (see the module docstring)."""
     out = []
-    pair = [SpeedRun(c["id"], c["kwargs"], seed) for c in configs[:2]]
-    for _ in range(configs[0]["repeats"]):
-        for run, c in zip(pair, configs[:2]):
-            run.time_once(c["steps"])
-    runs = list(zip(configs[:2], pair))
-    for c in R.progress(configs[2:], "env speed"):
+    ref = SpeedRun(REFERENCE_ID, {}, seed)
+    for c in R.progress(configs, "env speed"):
         run = SpeedRun(c["id"], c["kwargs"], seed, warmup=max(1, min(200, c["steps"] // 4)))
+        mep, rea = [], []
         for _ in range(c["repeats"]):
-            run.time_once(c["steps"])
-        runs.append((c, run))
-    for c, run in runs:
-        sps = run.steps_per_s
-        rtf = sps / CONTROL_HZ if c["id"] == MEPAM_ID else float("nan")
-        out.append({"config": c["label"], "steps_per_s": sps, "real_time_factor": rtf,
-                    "steps_per_repeat": c["steps"], "repeats": c["repeats"]})
+            mep.append(run.time_once(c["steps"]))
+            rea.append(ref.time_once(c["steps"]))
         run.close()
+        ratios = [a / b for a, b in zip(mep, rea)]
+        sps = statistics.median(mep)
+        out.append({"config": c["label"], "kwargs": repr(c["kwargs"]), "steps_per_s": sps,
+                    "reference_steps_per_s": statistics.median(rea), "ratio": statistics.median(ratios),
+                    "ratio_min": min(ratios), "ratio_max": max(ratios), "real_time_factor": sps / CONTROL_HZ,
+                    "steps_per_repeat": c["steps"], "repeats": c["repeats"]})
+    ref.close()
     return out
 
 
@@ -193,7 +197,8 @@ def run_sweep_cell(cell: dict, seed: int) -> dict:
     return res
 
 
-SPEED_HEADERS = ("configuration", "steps/s", "real-time factor", "steps x repeats")
+SPEED_HEADERS = ("configuration", "steps/CPU-s", f"{REFERENCE_ID} steps/CPU-s", "ratio (median)",
+                 "ratio min-max", "real-time factor", "steps x repeats")
 SWEEP_HEADERS = ("obs", "action", "source", "steps", "episodes", "NaN obs", "NaN reward", "NaN info",
                  "exceptions", "truncated", "terminations", "steps/s")
 
@@ -205,21 +210,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sweep-steps", type=int, default=None,
                         help="random-action steps of the robustness sweep (default 100,000; --quick 2,700)")
     parser.add_argument("--speed-steps", type=int, default=None,
-                        help="timed steps per repeat of the reference pair (default 20,000; --quick 2,000)")
+                        help="timed steps per repeat of the first rows (default 3,000; --quick 1,000)")
+    parser.add_argument("--speed-repeats", type=int, default=None,
+                        help="interleaved repeats per row (default 4; --quick 2)")
     parser.add_argument("--skip-speed", action="store_true", help="only the robustness sweep")
     parser.add_argument("--skip-sweep", action="store_true", help="only the speed table")
 
 
+def speed_command(args: argparse.Namespace) -> str:
+    """The command line that reproduces the speed table."""
+    cmd = "python -m agents.benchmark env --skip-sweep"
+    if args.quick:
+        cmd += " --quick"
+    if args.speed_steps:
+        cmd += f" --speed-steps {args.speed_steps}"
+    if args.speed_repeats:
+        cmd += f" --speed-repeats {args.speed_repeats}"
+    if args.seed:
+        cmd += f" --seed {args.seed}"
+    return cmd
+
+
 def _speed_report(speed: list[dict]) -> tuple[str, list[str]]:
-    rows = [[s["config"], f"{s['steps_per_s']:,.0f}",
-             "" if math.isnan(s["real_time_factor"]) else f"{s['real_time_factor']:.3f}",
+    rows = [[s["config"], f"{s['steps_per_s']:,.0f}", f"{s['reference_steps_per_s']:,.0f}", f"{s['ratio']:.3f}",
+             f"{s['ratio_min']:.3f}-{s['ratio_max']:.3f}", f"{s['real_time_factor']:.2f}",
              f"{s['steps_per_repeat']:,} x {s['repeats']}"] for s in speed]
-    mep, ref = speed[0]["steps_per_s"], speed[1]["steps_per_s"]
-    ratio = mep / ref
-    lines = [f"- MEPaM (reference config) {mep:,.0f} steps/s vs {REFERENCE_ID} {ref:,.0f} steps/s: "
-             f"ratio {ratio:.3f} (target >= {TARGET_RATIO}: {'met' if ratio >= TARGET_RATIO else 'NOT met'})",
-             f"- MEPaM steps/s target >= {TARGET_STEPS_PER_S:,.0f}: "
-             f"{'met' if mep >= TARGET_STEPS_PER_S else 'NOT met'}; real-time factor {mep / CONTROL_HZ:.2f}"]
+    head = speed[0]
+    ratio = head["ratio"]
+    lines = [f"- {MEPAM_ID} (reference config: {head['config']}) {head['steps_per_s']:,.0f} steps/CPU-s vs "
+             f"{REFERENCE_ID} {head['reference_steps_per_s']:,.0f}: ratio {ratio:.3f} (median of "
+             f"{head['repeats']} interleaved repeats; target >= {TARGET_RATIO}: "
+             f"{'met' if ratio >= TARGET_RATIO else 'NOT met'})",
+             f"- steps/CPU-s target >= {TARGET_STEPS_PER_S:,.0f}: "
+             f"{'met' if head['steps_per_s'] >= TARGET_STEPS_PER_S else 'NOT met'}; real-time factor "
+             f"{head['real_time_factor']:.2f}"]
     if not has_image_extraction():
         lines.append("- pose_source vision_image skipped: mepam_env.vision.extraction is missing")
     return R.markdown_table(SPEED_HEADERS, rows), lines
@@ -263,17 +287,20 @@ def run(args: argparse.Namespace) -> int:
     summary: dict = {"cpu": R.cpu_info(), "quick": bool(args.quick), "seed": args.seed}
     failed = False
     if not args.skip_speed:
-        speed = measure_speed(speed_configs(args.quick, args.speed_steps), args.seed)
+        speed = measure_speed(speed_configs(args.quick, args.speed_steps, args.speed_repeats), args.seed)
         table, lines = _speed_report(speed)
-        print("\n## Steps per second (random actions, reset on episode end, best of repeats)\n")
+        cmd = speed_command(args)
+        print("\n## Steps per CPU second (random actions, reset on episode end, each row interleaved with "
+              f"{REFERENCE_ID})\n\n`{cmd}`\n")
         print(table)
         print("\n" + "\n".join(lines))
-        R.write_text(out / "speed.md", R.cpu_summary() + "\n\n" + table + "\n\n" + "\n".join(lines))
-        R.write_csv(out / "speed.csv", ("config", "steps_per_s", "real_time_factor", "steps", "repeats"),
-                    [[s["config"], s["steps_per_s"], s["real_time_factor"], s["steps_per_repeat"], s["repeats"]]
-                     for s in speed])
+        R.write_text(out / "speed.md", R.cpu_summary() + f"\n\n`{cmd}`\n\n" + table + "\n\n" + "\n".join(lines))
+        keys = ("config", "kwargs", "steps_per_s", "reference_steps_per_s", "ratio", "ratio_min", "ratio_max",
+                "real_time_factor", "steps_per_repeat", "repeats")
+        R.write_csv(out / "speed.csv", keys, [[s[k] for k in keys] for s in speed])
         summary["speed"] = speed
-        summary["ratio"] = speed[0]["steps_per_s"] / speed[1]["steps_per_s"]
+        summary["ratio"] = speed[0]["ratio"]
+        summary["speed_command"] = cmd
     if not args.skip_sweep:
         n = args.sweep_steps if args.sweep_steps is not None else (2_700 if args.quick else 100_000)
         cells = sweep_cells(n)
