@@ -1,5 +1,10 @@
-"""Compiled per-step bookkeeping of MEPaM-Haptic-v0: the plucker observation and the action check
-(one call instead of dozens of small numpy ops). The true-state read is :meth:`mepam_env.sim.physics.Physics.step_state`.
+"""Compiled per-step bookkeeping of MEPaM-Haptic: the action check, the commanded wrench (the
+virtual environment at X_hat plus the action), the post-step reward (the virtual environment at the
+true state and the reward terms) and the observations (one call each instead of dozens of small
+numpy ops). The true-state read is :meth:`mepam_env.sim.physics.Physics.step_state`.
+
+Every kernel repeats the operations of the Python path it replaced in the same order, so results are
+bit-identical (``tests/test_step_equivalence.py`` keeps that path as its oracle).
 """
 
 from __future__ import annotations
@@ -8,6 +13,73 @@ import math
 
 import numpy as np
 from numba import njit
+
+from ..haptics._kernels import venv_wrench
+from .rewards import reward_terms
+
+RESIDUAL, WRENCH, TORQUE = 0, 1, 2
+"""Action-mode codes of :func:`command_wrench` (``arguments.ACTION_MODES`` order)."""
+
+
+@njit(cache=True)
+def command_wrench(kinds, prm, composite, compiled, c_hat, twist_hat, rot_hat, action, scale, mode, gate,
+                   wd_out, wc_out, scaled_out):
+    """The control step's wrench: ``wd_out`` = F_d = Z_env(X_hat) from the packed environment
+    (``compiled``; otherwise the caller filled ``wd_out``), ``scaled_out`` = action * scale, and
+    ``wc_out`` the commanded wrench: residual mode F_d + scaled (scaled zeroed first when ``gate``
+    and F_d is exactly zero), wrench mode the scaled action; torque mode leaves ``wc_out`` (the
+    scaled action is the extra torque)."""
+    if compiled:
+        venv_wrench(kinds, prm, composite, c_hat, twist_hat[:3], rot_hat, True, twist_hat[3:], wd_out)
+    for k in range(6):
+        scaled_out[k] = action[k] * scale[k]
+    if mode == RESIDUAL:
+        if gate:
+            free = True
+            for k in range(6):
+                if wd_out[k] != 0.0:
+                    free = False
+            if free:
+                scaled_out[:] = 0.0
+        for k in range(6):
+            wc_out[k] = wd_out[k] + scaled_out[k]
+    elif mode == WRENCH:
+        for k in range(6):
+            wc_out[k] = scaled_out[k]
+
+
+@njit(cache=True)
+def post_step_reward(kinds, prm, composite, compiled, centroid, twist, rot, felt, action, w_t, w_a, force_scale,
+                     moment_scale, ideal_out):
+    """After the physics step: ``ideal_out`` = Z_env at the true centroid, twist and rotation (if
+    ``compiled``; otherwise the caller filled it) and the reward terms ``(reward_transparency,
+    reward_action, force_error_n, moment_error_nm)`` of :func:`~mepam_env.env.rewards.reward_terms`."""
+    if compiled:
+        venv_wrench(kinds, prm, composite, centroid, twist[:3], rot, True, twist[3:], ideal_out)
+    return reward_terms(felt, ideal_out, action, w_t, w_a, force_scale, moment_scale)
+
+
+@njit(cache=True)
+def fill_state_obs(o, q, qd, position, rot, twist, hand_offset, wrench_d, last_action, offsets, low, high):
+    """The ``state`` observation (``observations.STATE_FIELDS`` at ``offsets``), clipped to its bounds."""
+    o_q, o_qd, o_p, o_r, o_tw, o_h, o_w, o_a = (offsets[0], offsets[1], offsets[2], offsets[3], offsets[4],
+                                                 offsets[5], offsets[6], offsets[7])
+    for j in range(6):
+        o[o_q + j] = q[j]
+        o[o_qd + j] = qd[j]
+        o[o_tw + j] = twist[j]
+        o[o_w + j] = wrench_d[j]
+        o[o_a + j] = last_action[j]
+    for j in range(3):
+        o[o_p + j] = position[j]
+        o[o_r + j] = rot[j, 0]
+        o[o_r + 3 + j] = rot[j, 1]
+        o[o_h + j] = hand_offset[j]
+    for j in range(o.shape[0]):
+        if o[j] < low[j]:
+            o[j] = low[j]
+        elif o[j] > high[j]:
+            o[j] = high[j]
 
 
 

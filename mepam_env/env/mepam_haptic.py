@@ -12,6 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..control import POSE_SOURCES, GravityModel, HapticController, make_pose_source
+from ..haptics.virtual_env import compile_virtual_env
 from ..kinematics import _kernels as KK
 from ..kinematics.home import home_centroid, home_pose
 from ..params import DEFAULT_PARAMS, MEPaMParams
@@ -20,15 +21,25 @@ from ..sim import DEFAULT_HAND, HandParams, MEPaMSim, SimOptions
 from ..sim.physics import LOOP_OPENED, TILT, WORKSPACE, Physics
 from ..vision.camera import DEFAULT_CAMERA, PinholeCamera
 from .observations import (OBS_MODES, PLUCKER_HIGH, PLUCKER_LOW, PLUCKER_OFFSETS, PLUCKER_SIZE, PROPRIO_START,
-                           STATE_HIGH, STATE_LOW, STATE_SIZE, STATE_SLICES, observation_space)
-from ._kernels import as_action_array, clip_action, fill_plucker_obs
+                           STATE_HIGH, STATE_LOW, STATE_OFFSETS, STATE_SIZE, observation_space)
+from ._kernels import (RESIDUAL, TORQUE, WRENCH, as_action_array, clip_action, command_wrench, fill_plucker_obs,
+                       fill_state_obs, post_step_reward)
 from .arguments import ACTION_MODES, check_arguments
 from .device_hook import DeviceModel
-from .info import PROFILE_CODES, TASK_CODES, build_info, name_code
+from .info import PROFILE_CODES, TASK_CODES, ZERO_TERMS, build_info, name_code, termination_code
 from .rendering import AVAILABLE_RENDER_MODES, Renderer
 from .rewards import RewardConfig
 from .task import TRAIN_PROFILES, Scenario, parse_reset_options, with_user_arm
 
+
+
+_PYTHON_VENV = (np.zeros(1, np.int64), np.zeros((1, 1)), False, False)
+"""``_venv_kernel`` of a virtual environment without a compiled form (its Python ``wrench`` is used)."""
+for _a in _PYTHON_VENV[:2]:
+    _a.setflags(write=False)
+_NO_REASONS: list[str] = []
+"""The termination reasons of a step that fails none of the checks (never mutated)."""
+_ZERO_TERMS = (0.0, 0.0, 0.0, 0.0)
 
 
 class MEPaMHapticEnv(gym.Env):
@@ -273,6 +284,10 @@ class MEPaMHapticEnv(gym.Env):
         self._image = np.zeros((self.image_size[1], self.image_size[0], 3), np.uint8)
         self._obs_buf = np.zeros(PLUCKER_SIZE, np.float32)
         self._twist_true, self._felt, self._centroid_true = np.zeros(6), np.zeros(6), np.zeros(3)
+        self._scaled, self._ideal = np.zeros(6), np.zeros(6)
+        self._mode_code = {"residual": RESIDUAL, "wrench": WRENCH, "torque": TORQUE}[action_mode]
+        self._gate = residual_gate == "contact"
+        self._venv, self._venv_kernel = None, _PYTHON_VENV
         self._t = 0.0
         self._steps = 0
 
@@ -330,6 +345,7 @@ class MEPaMHapticEnv(gym.Env):
         self._wrench_commanded[:] = 0.0
         self.controller.twist_hat[:] = 0.0
         self.scenario.reset(rng, self.physics, q0, start.vertices(self.params), opts.get("task"), opts.get("profile"))
+        self._compile_venv()
         self._task_id = name_code(self.scenario.task_name, TASK_CODES)
         self._profile_id = name_code(self.scenario.profile_name, PROFILE_CODES)
         self.source.reset(start, q0, 0.0, np.random.default_rng(rng.integers(2**63)), self.sim)
@@ -338,8 +354,12 @@ class MEPaMHapticEnv(gym.Env):
         self._capture_image(force=True)
         self._renderer.on_reset()
         truth = self.physics.platform_pose()
+        if self.obs_mode == "state":
+            self.physics.centroid_twist(self._twist_true)  # the state observation's twist (step_state's in step)
         obs = self._observation(truth)
-        info = self._info(truth, self.physics.felt_wrench(), np.zeros(6), None, {}, [], 0, False)
+        est = self.source.pose()
+        ep, er = float(np.linalg.norm(est.position - truth.position)), rotation_angle_rad(est.rotation, truth.rotation)
+        info = self._info(truth, est, self.physics.felt_wrench(), np.zeros(6), None, None, [], 0, False, ep, er)
         if self.info_mode == "full":
             info["device"] = self.device.summary()
         return obs, info
@@ -368,21 +388,19 @@ class MEPaMHapticEnv(gym.Env):
             raise ValueError(f"action must be 6 finite real numbers (values outside [-1, 1] are clipped and "
                              f"counted in info['action_clipped']), got {action!r}")
         phys, src, ctrl = self.sim.physics, self.source, self.controller
+        if self.scenario.venv is not self._venv:
+            self._compile_venv()
+        kinds, prm, composite, compiled = self._venv_kernel
         q, qd = phys.actuator_state_view()  # read before the physics step only
         q = self.device.read(q)
         b_hat = src.vertices
         twist = ctrl.begin(q, qd, b_hat)  # self._twist_hat is this array
-        fd = self.scenario.venv.wrench(ctrl.centroid_hat, twist[:3], src.rotation, twist[3:])
-        self._wrench_desired[:] = fd
-        scaled = a * self._action_scale
-        wc = self._wrench_commanded
-        if self.action_mode == "residual":
-            if self.residual_gate == "contact" and not fd.any():
-                scaled[:] = 0.0  # free space at X_hat: render F_d = 0 exactly
-            np.add(fd, scaled, out=wc)
-            out = ctrl.torques(q, b_hat, wc)
-        elif self.action_mode == "wrench":
-            wc[:] = scaled
+        fd, wc, scaled = self._wrench_desired, self._wrench_commanded, self._scaled
+        if not compiled:  # a user's VirtualEnv: its Python wrench
+            fd[:] = self._venv.wrench(ctrl.centroid_hat, twist[:3], src.rotation, twist[3:])
+        command_wrench(kinds, prm, composite, compiled, ctrl.centroid_hat, twist, src.rotation, a,
+                       self._action_scale, self._mode_code, self._gate, fd, wc, scaled)
+        if self._mode_code != TORQUE:
             out = ctrl.torques(q, b_hat, wc)
         else:
             out = ctrl.torques(q, b_hat, None, scaled, gravity=False)
@@ -399,20 +417,34 @@ class MEPaMHapticEnv(gym.Env):
             self.sim.set_pose(home_pose(self.params))
         truth = phys.platform_pose()
         src.update(self._t, truth, self.device.read(phys.encoder_angles_view()), self.sim)
-        self._capture_image()
+        if self.obs_mode == "image":
+            self._capture_image()
         c = self._cfg
+        tw, ideal = self._twist_true, self._ideal
         flags, ep, er = phys.step_state(src.vertices, src.rotation, self._home_centroid, c["workspace_radius_m"],
-                                        self._cos_max_tilt, self._twist_true, self._felt, self._centroid_true)
-        tw = self._twist_true
-        ideal = self.scenario.venv.wrench(self._centroid_true, tw[:3], truth.rotation, tw[3:])
-        terms = self.reward_config.terms(self._felt, ideal, a)
-        reasons = self._termination(truth, diverged, flags)
+                                        self._cos_max_tilt, tw, self._felt, self._centroid_true)
+        if not compiled:
+            ideal[:] = self._venv.wrench(self._centroid_true, tw[:3], truth.rotation, tw[3:])
+        rc = self.reward_config
+        terms = post_step_reward(kinds, prm, composite, compiled, self._centroid_true, tw, truth.rotation, self._felt,
+                                 a, rc.w_transparency, rc.w_action, rc.force_scale_n, rc.moment_scale_nm, ideal)
+        reasons = self._termination(truth, diverged, flags) if (flags or diverged or src.failing_s
+                                                                or self._steps % c["condition_check_steps"] == 0) \
+            else _NO_REASONS
         terminated = bool(reasons)
         truncated = (not terminated) and self._steps >= self.max_steps
         self._episode_over = terminated or truncated
         obs = self._observation(truth)
-        info = self._info(truth, self._felt.copy(), ideal, out, terms, reasons, n_clipped, diverged, ep, er)
-        return obs, terms["reward"], terminated, truncated, info
+        info = self._info(truth, src.pose(), self._felt.copy(), ideal.copy(), out, terms, reasons, n_clipped,
+                          diverged, ep, er)
+        return obs, terms[0] + terms[1], terminated, truncated, info
+
+    def _compile_venv(self) -> None:
+        """Pack the episode's virtual environment for the compiled wrench (``haptics._kernels``);
+        a user's ``VirtualEnv`` subclass keeps its Python ``wrench``."""
+        self._venv = self.scenario.venv
+        k = compile_virtual_env(self._venv) if self._venv is not None else None
+        self._venv_kernel = _PYTHON_VENV if k is None else (k.kinds, k.prm, k.composite, True)
 
     # ------------------------------------------------------------------ helpers
     def _termination(self, truth: Pose, diverged: bool, flags: int) -> list[str]:
@@ -442,17 +474,12 @@ class MEPaMHapticEnv(gym.Env):
         self._next_image_t += self._image_period
 
     def _observation(self, truth: Pose):
-        if self.obs_mode == "state":
+        if self.obs_mode == "state":  # self._twist_true is the true centroid twist of this state
             o = np.empty(STATE_SIZE, np.float32)
-            q, qd = self.physics.actuator_state()
-            s = STATE_SLICES
-            o[s["q"]], o[s["qd"]] = q, qd
-            o[s["position"]] = truth.position
-            o[s["rotation"]] = truth.rotation[:, :2].T.reshape(6)
-            o[s["twist"]] = self.physics.centroid_twist()
-            o[s["hand_offset"]] = self.physics.hand_offset()
-            o[s["wrench_desired"]], o[s["last_action"]] = self._wrench_desired, self._last_action
-            return np.clip(o, STATE_LOW, STATE_HIGH, out=o)
+            q, qd = self.sim.physics.actuator_state_view()
+            fill_state_obs(o, q, qd, truth.position, truth.rotation, self._twist_true, self.physics.hand_offset(),
+                           self._wrench_desired, self._last_action, STATE_OFFSETS, STATE_LOW, STATE_HIGH)
+            return o
         o = self._obs_buf
         src = self.source
         q, qd = self.sim.physics.actuator_state_view()  # copied into o by the kernel
@@ -462,23 +489,30 @@ class MEPaMHapticEnv(gym.Env):
             return {"image": self._image.copy(), "proprio": o[PROPRIO_START:].copy()}
         return o.copy()
 
-    def _info(self, truth: Pose, felt, ideal, out, terms, reasons, n_clipped: int, diverged: bool,
-              ep: float | None = None, er: float | None = None) -> dict:
+    def _info(self, truth: Pose, est: Pose, felt, ideal, out, terms, reasons, n_clipped: int, diverged: bool,
+              ep: float, er: float) -> dict:
+        """The info dict (:mod:`mepam_env.env.info`): ``terms`` the 4 reward terms of
+        :func:`~mepam_env.env.rewards.reward_terms` (None at reset), ``felt`` and ``ideal`` fresh arrays."""
         src = self.source
-        est = src.pose()
-        if ep is None:
-            ep, er = float(np.linalg.norm(est.position - truth.position)), rotation_angle_rad(est.rotation, truth.rotation)
-        common = {
+        rt, ra, fe, me = terms if terms is not None else _ZERO_TERMS
+        info = {
             "estimation_error_m": ep, "estimation_error_rad": er, "estimate_ok": bool(src.ok),
             "wrench_desired": self._wrench_desired.copy(), "wrench_commanded": self._wrench_commanded.copy(),
-            "wrench_ideal": np.asarray(ideal, dtype=np.float64), "wrench_felt": felt,
+            "wrench_ideal": ideal, "wrench_felt": felt,
             "torques": out.tau_nm.copy() if out is not None else np.zeros(6),
             "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
             "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self.device.device_code,
+            "reward_transparency": rt, "reward_action": ra, "force_error_n": fe, "moment_error_nm": me,
+            "reward": rt + ra, "termination_code": termination_code(reasons) if reasons else 0,
         }
-        return build_info(self.info_mode, truth, est, common, terms, self.scenario.task_name,
-                          self.scenario.profile_name, reasons)
+        if self.info_mode == "full":
+            info["pose_true"], info["pose_estimate"] = truth, est
+            info["task"], info["profile"] = self.scenario.task_name, self.scenario.profile_name
+            info["termination"] = ",".join(reasons)
+            return info
+        terms_d = {k: info[k] for k in ZERO_TERMS}
+        return build_info(self.info_mode, truth, est, info, terms_d, "", "", reasons)
 
     # ------------------------------------------------------------------ render / close
     def render(self, camera: str | None = None):

@@ -78,6 +78,9 @@ PLUCKER_SIZE = len(PLUCKER_LOW)
 PLUCKER_OFFSETS = np.array([PLUCKER_SLICES[name].start for name, _, _ in PLUCKER_FIELDS], dtype=np.int64)
 """Start index of each ``PLUCKER_FIELDS`` entry, in its order (the layout the observation kernel fills)."""
 PLUCKER_OFFSETS.setflags(write=False)
+STATE_OFFSETS = np.array([STATE_SLICES[name].start for name, _, _ in STATE_FIELDS], dtype=np.int64)
+"""Start index of each ``STATE_FIELDS`` entry, in its order (the layout ``fill_state_obs`` fills)."""
+STATE_OFFSETS.setflags(write=False)
 STATE_SIZE = len(STATE_LOW)
 PROPRIO_START = PLUCKER_SLICES["q"].start
 

@@ -39,14 +39,15 @@ class RewardConfig:
                 raise ValueError(f"RewardConfig.{name} must be > 0, got {getattr(self, name)!r}")
 
     def terms(self, felt: np.ndarray, ideal: np.ndarray, action: np.ndarray) -> dict[str, float]:
-        rt, ra, fe, me = _terms(felt, ideal, action, self.w_transparency, self.w_action, self.force_scale_n,
+        rt, ra, fe, me = reward_terms(felt, ideal, action, self.w_transparency, self.w_action, self.force_scale_n,
                                 self.moment_scale_nm)
         return {"reward_transparency": rt, "reward_action": ra, "force_error_n": fe, "moment_error_nm": me,
                 "reward": rt + ra}
 
 
 @njit(cache=True)
-def _terms(felt, ideal, action, w_t, w_a, force_scale, moment_scale):
+def reward_terms(felt, ideal, action, w_t, w_a, force_scale, moment_scale):
+    """(reward_transparency, reward_action, force_error_n, moment_error_nm) of the module docstring."""
     ef = em = aa = 0.0
     for k in range(3):
         ef += (felt[k] - ideal[k]) ** 2
