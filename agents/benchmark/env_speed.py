@@ -213,6 +213,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="timed steps per repeat of the first rows (default 3,000; --quick 1,000)")
     parser.add_argument("--speed-repeats", type=int, default=None,
                         help="interleaved repeats per row (default 4; --quick 2)")
+    parser.add_argument("--speed-rows", type=int, default=None,
+                        help="time only the first N rows (1: the reference configuration; 3: + state obs, oracle)")
     parser.add_argument("--skip-speed", action="store_true", help="only the robustness sweep")
     parser.add_argument("--skip-sweep", action="store_true", help="only the speed table")
 
@@ -226,6 +228,8 @@ def speed_command(args: argparse.Namespace) -> str:
         cmd += f" --speed-steps {args.speed_steps}"
     if args.speed_repeats:
         cmd += f" --speed-repeats {args.speed_repeats}"
+    if args.speed_rows:
+        cmd += f" --speed-rows {args.speed_rows}"
     if args.seed:
         cmd += f" --seed {args.seed}"
     return cmd
@@ -287,7 +291,8 @@ def run(args: argparse.Namespace) -> int:
     summary: dict = {"cpu": R.cpu_info(), "quick": bool(args.quick), "seed": args.seed}
     failed = False
     if not args.skip_speed:
-        speed = measure_speed(speed_configs(args.quick, args.speed_steps, args.speed_repeats), args.seed)
+        configs = speed_configs(args.quick, args.speed_steps, args.speed_repeats)
+        speed = measure_speed(configs[:args.speed_rows] if args.speed_rows else configs, args.seed)
         table, lines = _speed_report(speed)
         cmd = speed_command(args)
         print("\n## Steps per CPU second (random actions, reset on episode end, each row interleaved with "

@@ -278,13 +278,14 @@ class MEPaMHapticEnv(gym.Env):
         self._cos_max_tilt = math.cos(max_tilt_rad)
         self._last_action = np.zeros(6)
         self._action = np.zeros(6)
-        self._wrench_desired = np.zeros(6)
-        self._wrench_commanded = np.zeros(6)
+        self._wrenches = np.zeros((5, 6))  # rows: desired, commanded, ideal, felt, torques (one copy for info)
+        self._wrench_desired, self._wrench_commanded = self._wrenches[0], self._wrenches[1]
         self._twist_hat = self.controller.twist_hat  # updated in place by the controller
         self._image = np.zeros((self.image_size[1], self.image_size[0], 3), np.uint8)
         self._obs_buf = np.zeros(PLUCKER_SIZE, np.float32)
-        self._twist_true, self._felt, self._centroid_true = np.zeros(6), np.zeros(6), np.zeros(3)
-        self._scaled, self._ideal = np.zeros(6), np.zeros(6)
+        self._twist_true, self._felt, self._centroid_true = np.zeros(6), self._wrenches[3], np.zeros(3)
+        self._scaled, self._ideal = np.zeros(6), self._wrenches[2]
+        self._device_code = 0
         self._mode_code = {"residual": RESIDUAL, "wrench": WRENCH, "torque": TORQUE}[action_mode]
         self._gate = residual_gate == "contact"
         self._venv, self._venv_kernel = None, _PYTHON_VENV
@@ -336,6 +337,7 @@ class MEPaMHapticEnv(gym.Env):
         centroid = self._home_centroid + rng.uniform(-1, 1, 3) * c["reset_noise_m"]
         start = opts.get("pose") or Pose(centroid - rot @ self.params.centroid_local(), rot)
         self.device.reset(self.sim, self.source, rng, opts.get("device"))
+        self._device_code = self.device.device_code
         q0 = self.sim.set_pose(start)
         self.sim.data.time = 0.0
         self._t, self._steps = 0.0, 0
@@ -359,7 +361,9 @@ class MEPaMHapticEnv(gym.Env):
         obs = self._observation(truth)
         est = self.source.pose()
         ep, er = float(np.linalg.norm(est.position - truth.position)), rotation_angle_rad(est.rotation, truth.rotation)
-        info = self._info(truth, est, self.physics.felt_wrench(), np.zeros(6), None, None, [], 0, False, ep, er)
+        self._wrenches[2:] = 0.0
+        self.physics.felt_wrench(self._felt)
+        info = self._info(truth, est, None, None, [], 0, False, ep, er)
         if self.info_mode == "full":
             info["device"] = self.device.summary()
         return obs, info
@@ -435,8 +439,8 @@ class MEPaMHapticEnv(gym.Env):
         truncated = (not terminated) and self._steps >= self.max_steps
         self._episode_over = terminated or truncated
         obs = self._observation(truth)
-        info = self._info(truth, src.pose(), self._felt.copy(), ideal.copy(), out, terms, reasons, n_clipped,
-                          diverged, ep, er)
+        self._wrenches[4] = out.tau_nm
+        info = self._info(truth, src.pose(), out, terms, reasons, n_clipped, diverged, ep, er)
         return obs, terms[0] + terms[1], terminated, truncated, info
 
     def _compile_venv(self) -> None:
@@ -489,20 +493,20 @@ class MEPaMHapticEnv(gym.Env):
             return {"image": self._image.copy(), "proprio": o[PROPRIO_START:].copy()}
         return o.copy()
 
-    def _info(self, truth: Pose, est: Pose, felt, ideal, out, terms, reasons, n_clipped: int, diverged: bool,
-              ep: float, er: float) -> dict:
+    def _info(self, truth: Pose, est: Pose, out, terms, reasons, n_clipped: int, diverged: bool, ep: float,
+              er: float) -> dict:
         """The info dict (:mod:`mepam_env.env.info`): ``terms`` the 4 reward terms of
-        :func:`~mepam_env.env.rewards.reward_terms` (None at reset), ``felt`` and ``ideal`` fresh arrays."""
+        :func:`~mepam_env.env.rewards.reward_terms` (None at reset, with ``out``). The wrenches are
+        rows of one fresh copy of ``_wrenches`` (desired, commanded, ideal, felt, torques)."""
         src = self.source
         rt, ra, fe, me = terms if terms is not None else _ZERO_TERMS
+        w = self._wrenches.copy()
         info = {
             "estimation_error_m": ep, "estimation_error_rad": er, "estimate_ok": bool(src.ok),
-            "wrench_desired": self._wrench_desired.copy(), "wrench_commanded": self._wrench_commanded.copy(),
-            "wrench_ideal": ideal, "wrench_felt": felt,
-            "torques": out.tau_nm.copy() if out is not None else np.zeros(6),
-            "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
+            "wrench_desired": w[0], "wrench_commanded": w[1], "wrench_ideal": w[2], "wrench_felt": w[3],
+            "torques": w[4], "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
-            "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self.device.device_code,
+            "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self._device_code,
             "reward_transparency": rt, "reward_action": ra, "force_error_n": fe, "moment_error_nm": me,
             "reward": rt + ra, "termination_code": termination_code(reasons) if reasons else 0,
         }
@@ -511,8 +515,7 @@ class MEPaMHapticEnv(gym.Env):
             info["task"], info["profile"] = self.scenario.task_name, self.scenario.profile_name
             info["termination"] = ",".join(reasons)
             return info
-        terms_d = {k: info[k] for k in ZERO_TERMS}
-        return build_info(self.info_mode, truth, est, info, terms_d, "", "", reasons)
+        return build_info(self.info_mode, truth, est, info, {k: info[k] for k in ZERO_TERMS}, "", "", reasons)
 
     # ------------------------------------------------------------------ render / close
     def render(self, camera: str | None = None):
