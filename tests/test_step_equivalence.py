@@ -112,7 +112,7 @@ class ReferenceEnv(MEPaMHapticEnv):
                          self._wrench_desired, self._last_action, src.ok, src.age_s, PLUCKER_OFFSETS, PLUCKER_LOW,
                          PLUCKER_HIGH)
         if self.obs_mode == "image":
-            return {"image": self.sim.render_camera(*self.image_size), "proprio": o[PROPRIO_START:].copy()}
+            return {"image": self._image.copy(), "proprio": o[PROPRIO_START:].copy()}
         return o
 
     def _ref_info(self, truth, felt, ideal, out, terms, reasons, n_clipped, diverged, ep=None, er=None):
@@ -215,12 +215,13 @@ class _Ceiling(VirtualEnv):
     dict(action_mode="torque"),
     dict(action_mode="wrench", residual_gate="contact"),
     dict(residual_gate="contact", info_mode="scalars"),
+    dict(device_errors="typical", pose_source="encoder"),
     dict(task=(Composite((make_virtual_env("wall"), make_virtual_env("spring"))),
                Box(inside=True, half_extents_m=(0.004, 0.004, 0.004)), Sphere(inside=True, radius_m=0.003),
                _Ceiling() + ViscousField(), _Ceiling())),
-], ids=["torque", "wrench-gate", "gate-scalars", "composites-cavities-custom"])
+], ids=["torque", "wrench-gate", "gate-scalars", "device-errors", "composites-cavities-custom"])
 def test_other_modes_match_the_unoptimised_path(kwargs):
-    c = run_pair(300, seed=5, episode_length_s=0.05, pose_source="oracle", **kwargs)
+    c = run_pair(300, seed=5, episode_length_s=0.05, **{"pose_source": "oracle", **kwargs})
     assert c["episodes"] >= 6 and c["contact_steps"] > 20
 
 

@@ -49,13 +49,21 @@ def command_wrench(kinds, prm, composite, compiled, c_hat, twist_hat, rot_hat, a
 
 
 @njit(cache=True)
-def post_step_reward(kinds, prm, composite, compiled, centroid, twist, rot, felt, action, w_t, w_a, force_scale,
-                     moment_scale, ideal_out):
-    """After the physics step: ``ideal_out`` = Z_env at the true centroid, twist and rotation (if
-    ``compiled``; otherwise the caller filled it) and the reward terms ``(reward_transparency,
-    reward_action, force_error_n, moment_error_nm)`` of :func:`~mepam_env.env.rewards.reward_terms`."""
+def post_step(kinds, prm, composite, compiled, centroid, twist, rot, felt, action, w_t, w_a, force_scale,
+              moment_scale, ideal_out, last_action_out, fill_obs, o, plucker, q, qd, b_hat, rot_hat, twist_hat,
+              wrench_d, ok, age, offsets, low, high):
+    """The control step after the physics step and the pose source, in one call: ``ideal_out`` =
+    Z_env at the true centroid, twist and rotation (if ``compiled``; otherwise the caller filled it),
+    ``last_action_out`` = the action, the plucker observation into ``o`` when ``fill_obs``
+    (:func:`fill_plucker_obs`), and the reward terms ``(reward_transparency, reward_action,
+    force_error_n, moment_error_nm)`` of :func:`~mepam_env.env.rewards.reward_terms` (returned)."""
     if compiled:
         venv_wrench(kinds, prm, composite, centroid, twist[:3], rot, True, twist[3:], ideal_out)
+    for k in range(6):
+        last_action_out[k] = action[k]
+    if fill_obs:
+        fill_plucker_obs(o, plucker, q, qd, b_hat, rot_hat, twist_hat, wrench_d, last_action_out, ok, age, offsets,
+                         low, high)
     return reward_terms(felt, ideal_out, action, w_t, w_a, force_scale, moment_scale)
 
 

@@ -23,7 +23,7 @@ from ..vision.camera import DEFAULT_CAMERA, PinholeCamera
 from .observations import (OBS_MODES, PLUCKER_HIGH, PLUCKER_LOW, PLUCKER_OFFSETS, PLUCKER_SIZE, PROPRIO_START,
                            STATE_HIGH, STATE_LOW, STATE_OFFSETS, STATE_SIZE, observation_space)
 from ._kernels import (RESIDUAL, TORQUE, WRENCH, as_action_array, clip_action, command_wrench, fill_plucker_obs,
-                       fill_state_obs, post_step_reward)
+                       fill_state_obs, post_step)
 from .arguments import ACTION_MODES, check_arguments
 from .device_hook import DeviceModel
 from .info import PROFILE_CODES, TASK_CODES, ZERO_TERMS, build_info, name_code, termination_code
@@ -286,6 +286,8 @@ class MEPaMHapticEnv(gym.Env):
         self._twist_true, self._felt, self._centroid_true = np.zeros(6), self._wrenches[3], np.zeros(3)
         self._scaled, self._ideal = np.zeros(6), self._wrenches[2]
         self._device_code = 0
+        self._reads_encoders = True
+        self._plucker_obs = obs_mode != "state"
         self._mode_code = {"residual": RESIDUAL, "wrench": WRENCH, "torque": TORQUE}[action_mode]
         self._gate = residual_gate == "contact"
         self._venv, self._venv_kernel = None, _PYTHON_VENV
@@ -338,6 +340,7 @@ class MEPaMHapticEnv(gym.Env):
         start = opts.get("pose") or Pose(centroid - rot @ self.params.centroid_local(), rot)
         self.device.reset(self.sim, self.source, rng, opts.get("device"))
         self._device_code = self.device.device_code
+        self._reads_encoders = not self.device.encoders.ideal  # a non-nominal device: encoder readings differ
         q0 = self.sim.set_pose(start)
         self.sim.data.time = 0.0
         self._t, self._steps = 0.0, 0
@@ -396,7 +399,8 @@ class MEPaMHapticEnv(gym.Env):
             self._compile_venv()
         kinds, prm, composite, compiled = self._venv_kernel
         q, qd = phys.actuator_state_view()  # read before the physics step only
-        q = self.device.read(q)
+        if self._reads_encoders:
+            q = self.device.read(q)
         b_hat = src.vertices
         twist = ctrl.begin(q, qd, b_hat)  # self._twist_hat is this array
         fd, wc, scaled = self._wrench_desired, self._wrench_commanded, self._scaled
@@ -412,7 +416,6 @@ class MEPaMHapticEnv(gym.Env):
         self.sim.step_clipped(out.tau_nm, self.n_substeps)
         self._t += self.dt
         self._steps += 1
-        self._last_action[:] = a
         if self._renders_on_step:
             self._renderer.on_step(self._steps)
         diverged = phys.diverged()
@@ -420,7 +423,8 @@ class MEPaMHapticEnv(gym.Env):
             phys.clear_warnings()
             self.sim.set_pose(home_pose(self.params))
         truth = phys.platform_pose()
-        src.update(self._t, truth, self.device.read(phys.encoder_angles_view()), self.sim)
+        q = phys.encoder_angles_view()
+        src.update(self._t, truth, self.device.read(q) if self._reads_encoders else q, self.sim)
         if self.obs_mode == "image":
             self._capture_image()
         c = self._cfg
@@ -430,15 +434,19 @@ class MEPaMHapticEnv(gym.Env):
         if not compiled:
             ideal[:] = self._venv.wrench(self._centroid_true, tw[:3], truth.rotation, tw[3:])
         rc = self.reward_config
-        terms = post_step_reward(kinds, prm, composite, compiled, self._centroid_true, tw, truth.rotation, self._felt,
-                                 a, rc.w_transparency, rc.w_action, rc.force_scale_n, rc.moment_scale_nm, ideal)
+        q, qd = phys.actuator_state_view()  # the new state (the observation's encoder angles and rates)
+        terms = post_step(kinds, prm, composite, compiled, self._centroid_true, tw, truth.rotation, self._felt, a,
+                          rc.w_transparency, rc.w_action, rc.force_scale_n, rc.moment_scale_nm, ideal,
+                          self._last_action, self._plucker_obs, self._obs_buf, src.plucker, q, qd, src.vertices,
+                          src.rotation, self._twist_hat, fd, src.ok, src.age_s, PLUCKER_OFFSETS, PLUCKER_LOW,
+                          PLUCKER_HIGH)
         reasons = self._termination(truth, diverged, flags) if (flags or diverged or src.failing_s
                                                                 or self._steps % c["condition_check_steps"] == 0) \
             else _NO_REASONS
         terminated = bool(reasons)
         truncated = (not terminated) and self._steps >= self.max_steps
         self._episode_over = terminated or truncated
-        obs = self._observation(truth)
+        obs = self._obs_buf.copy() if self.obs_mode == "plucker" else self._observation(truth, filled=True)
         self._wrenches[4] = out.tau_nm
         info = self._info(truth, src.pose(), out, terms, reasons, n_clipped, diverged, ep, er)
         return obs, terms[0] + terms[1], terminated, truncated, info
@@ -477,7 +485,8 @@ class MEPaMHapticEnv(gym.Env):
         self._image = self.sim.render_camera(*self.image_size)
         self._next_image_t += self._image_period
 
-    def _observation(self, truth: Pose):
+    def _observation(self, truth: Pose, filled: bool = False):
+        """The observation of the current state (``filled``: the plucker part is already in ``_obs_buf``)."""
         if self.obs_mode == "state":  # self._twist_true is the true centroid twist of this state
             o = np.empty(STATE_SIZE, np.float32)
             q, qd = self.sim.physics.actuator_state_view()
@@ -487,8 +496,9 @@ class MEPaMHapticEnv(gym.Env):
         o = self._obs_buf
         src = self.source
         q, qd = self.sim.physics.actuator_state_view()  # copied into o by the kernel
-        fill_plucker_obs(o, src.plucker, q, qd, src.vertices, src.rotation, self._twist_hat, self._wrench_desired,
-                         self._last_action, src.ok, src.age_s, PLUCKER_OFFSETS, PLUCKER_LOW, PLUCKER_HIGH)
+        if not filled:
+            fill_plucker_obs(o, src.plucker, q, qd, src.vertices, src.rotation, self._twist_hat, self._wrench_desired,
+                             self._last_action, src.ok, src.age_s, PLUCKER_OFFSETS, PLUCKER_LOW, PLUCKER_HIGH)
         if self.obs_mode == "image":
             return {"image": self._image.copy(), "proprio": o[PROPRIO_START:].copy()}
         return o.copy()
