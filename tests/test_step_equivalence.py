@@ -266,3 +266,25 @@ def test_compiled_wrench_is_the_python_wrench(env):
 def test_user_environments_have_no_compiled_form():
     assert compile_virtual_env(_Ceiling()) is None
     assert compile_virtual_env(Composite((make_virtual_env("wall"), _Ceiling()))) is None
+
+
+def test_a_pickled_env_continues_with_identical_outputs():
+    """The step path's buffers survive pickling: a clone continues with the same obs, reward and info."""
+    import pickle
+
+    env = MEPaMHapticEnv(task="spring", profile="sine")
+    env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        env.step(rng.uniform(-1.0, 1.0, 6).astype(np.float32))
+    clone = pickle.loads(pickle.dumps(env))
+    contact = 0
+    for n in range(60):
+        a = rng.uniform(-1.0, 1.0, 6).astype(np.float32)
+        out_a, out_b = env.step(a), clone.step(a)
+        for name, x, y in zip(("obs", "reward", "terminated", "truncated", "info"), out_a, out_b):
+            _same(x, y, f"step {n} {name}")
+        contact += bool(out_a[4]["wrench_ideal"].any())
+    env.close()
+    clone.close()
+    assert contact == 60  # the spring acts everywhere: the wrench buffers carried non-zero values

@@ -278,13 +278,13 @@ class MEPaMHapticEnv(gym.Env):
         self._cos_max_tilt = math.cos(max_tilt_rad)
         self._last_action = np.zeros(6)
         self._action = np.zeros(6)
-        self._wrenches = np.zeros((5, 6))  # rows: desired, commanded, ideal, felt, torques (one copy for info)
-        self._wrench_desired, self._wrench_commanded = self._wrenches[0], self._wrenches[1]
+        self._wrench_desired = np.zeros(6)
+        self._wrench_commanded = np.zeros(6)
         self._twist_hat = self.controller.twist_hat  # updated in place by the controller
         self._image = np.zeros((self.image_size[1], self.image_size[0], 3), np.uint8)
         self._obs_buf = np.zeros(PLUCKER_SIZE, np.float32)
-        self._twist_true, self._felt, self._centroid_true = np.zeros(6), self._wrenches[3], np.zeros(3)
-        self._scaled, self._ideal = np.zeros(6), self._wrenches[2]
+        self._twist_true, self._felt, self._centroid_true = np.zeros(6), np.zeros(6), np.zeros(3)
+        self._scaled, self._ideal = np.zeros(6), np.zeros(6)  # (separate arrays: views would not survive pickling)
         self._device_code = 0
         self._reads_encoders = True
         self._plucker_obs = obs_mode != "state"
@@ -364,7 +364,7 @@ class MEPaMHapticEnv(gym.Env):
         obs = self._observation(truth)
         est = self.source.pose()
         ep, er = float(np.linalg.norm(est.position - truth.position)), rotation_angle_rad(est.rotation, truth.rotation)
-        self._wrenches[2:] = 0.0
+        self._ideal[:] = 0.0
         self.physics.felt_wrench(self._felt)
         info = self._info(truth, est, None, None, [], 0, False, ep, er)
         if self.info_mode == "full":
@@ -447,7 +447,6 @@ class MEPaMHapticEnv(gym.Env):
         truncated = (not terminated) and self._steps >= self.max_steps
         self._episode_over = terminated or truncated
         obs = self._obs_buf.copy() if self.obs_mode == "plucker" else self._observation(truth, filled=True)
-        self._wrenches[4] = out.tau_nm
         info = self._info(truth, src.pose(), out, terms, reasons, n_clipped, diverged, ep, er)
         return obs, terms[0] + terms[1], terminated, truncated, info
 
@@ -506,15 +505,15 @@ class MEPaMHapticEnv(gym.Env):
     def _info(self, truth: Pose, est: Pose, out, terms, reasons, n_clipped: int, diverged: bool, ep: float,
               er: float) -> dict:
         """The info dict (:mod:`mepam_env.env.info`): ``terms`` the 4 reward terms of
-        :func:`~mepam_env.env.rewards.reward_terms` (None at reset, with ``out``). The wrenches are
-        rows of one fresh copy of ``_wrenches`` (desired, commanded, ideal, felt, torques)."""
+        :func:`~mepam_env.env.rewards.reward_terms` (None at reset, with ``out``)."""
         src = self.source
         rt, ra, fe, me = terms if terms is not None else _ZERO_TERMS
-        w = self._wrenches.copy()
         info = {
             "estimation_error_m": ep, "estimation_error_rad": er, "estimate_ok": bool(src.ok),
-            "wrench_desired": w[0], "wrench_commanded": w[1], "wrench_ideal": w[2], "wrench_felt": w[3],
-            "torques": w[4], "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
+            "wrench_desired": self._wrench_desired.copy(), "wrench_commanded": self._wrench_commanded.copy(),
+            "wrench_ideal": self._ideal.copy(), "wrench_felt": self._felt.copy(),
+            "torques": out.tau_nm.copy() if out is not None else np.zeros(6),
+            "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
             "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self._device_code,
             "reward_transparency": rt, "reward_action": ra, "force_error_n": fe, "moment_error_nm": me,
