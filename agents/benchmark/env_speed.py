@@ -126,6 +126,58 @@ def measure_speed(configs: list[dict], seed: int = 0) -> list[dict]:
     return out
 
 
+# ---- where a step's time goes ----------------------------------------------------------
+
+PROFILED_CALLS = (  # (object path on the unwrapped env, method): the public callees of env.step
+    ("sim", "step_clipped"), ("scenario", "apply"), ("source", "update"), ("controller", "begin"),
+    ("controller", "torques"), ("physics", "step_state"), ("physics", "platform_pose"), ("physics", "diverged"),
+    ("source", "pose"),
+)
+
+
+def profile_step(kwargs: dict, steps: int, seed: int = 0) -> list[dict]:
+    """CPU time (``time.thread_time``) per step of each public callee of ``env.step`` and of the rest
+    (the step's own lines, its kernels, info, the wrappers), by wrapping the callees on one env
+    (each wrapper adds about 1 us to its row); ``action_space.sample`` is timed apart."""
+    run = SpeedRun(MEPAM_ID, kwargs, seed)
+    u = run.env.unwrapped
+    acc = Counter()
+    tt = time.thread_time
+
+    def wrap(obj, name: str, label: str) -> None:
+        f = getattr(obj, name)
+
+        def timed(*a, **k):
+            t0 = tt()
+            r = f(*a, **k)
+            acc[label] += tt() - t0
+            return r
+
+        setattr(obj, name, timed)
+
+    for owner, name in PROFILED_CALLS:
+        wrap(getattr(u, owner), name, f"{owner}.{name}")
+    env, sample = run.env, run.env.action_space.sample
+    t_sample = t_step = 0.0
+    for _ in range(steps):
+        t0 = tt()
+        a = sample()
+        t1 = tt()
+        _, _, term, trunc, _ = env.step(a)
+        t_step += tt() - t1
+        t_sample += t1 - t0
+        if term or trunc:
+            env.reset()
+    run.close()
+    rows = [{"part": k, "us_per_step": v / steps * 1e6, "share": v / t_step} for k, v in acc.most_common()]
+    rest = t_step - sum(acc.values())
+    rows.append({"part": "rest: env.step's own lines, its kernels, info, wrappers", "us_per_step": rest / steps * 1e6,
+                 "share": rest / t_step})
+    rows.append({"part": "(action_space.sample, not in the shares)", "us_per_step": t_sample / steps * 1e6,
+                 "share": float("nan")})
+    return rows
+
+
 # ---- robustness sweep ------------------------------------------------------------------
 
 OBS_MODES = ("plucker", "state", "image")
@@ -215,8 +267,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="interleaved repeats per row (default 4; --quick 2)")
     parser.add_argument("--speed-rows", type=int, default=None,
                         help="time only the first N rows (1: the reference configuration; 3: + state obs, oracle)")
+    parser.add_argument("--profile-steps", type=int, default=0,
+                        help="also print where a step of the reference configuration spends its CPU time (N steps)")
     parser.add_argument("--skip-speed", action="store_true", help="only the robustness sweep")
     parser.add_argument("--skip-sweep", action="store_true", help="only the speed table")
+    parser.add_argument("--skip-speed-table", action="store_true", help="no speed table (e.g. only --profile-steps)")
 
 
 def speed_command(args: argparse.Namespace) -> str:
@@ -290,7 +345,7 @@ def run(args: argparse.Namespace) -> int:
     print(R.cpu_summary())
     summary: dict = {"cpu": R.cpu_info(), "quick": bool(args.quick), "seed": args.seed}
     failed = False
-    if not args.skip_speed:
+    if not args.skip_speed and not args.skip_speed_table:
         configs = speed_configs(args.quick, args.speed_steps, args.speed_repeats)
         speed = measure_speed(configs[:args.speed_rows] if args.speed_rows else configs, args.seed)
         table, lines = _speed_report(speed)
@@ -306,6 +361,17 @@ def run(args: argparse.Namespace) -> int:
         summary["speed"] = speed
         summary["ratio"] = speed[0]["ratio"]
         summary["speed_command"] = cmd
+    if args.profile_steps:
+        prof = profile_step({}, args.profile_steps, args.seed)
+        table = R.markdown_table(("part of env.step", "CPU us/step", "share"),
+                                 [[r["part"], f"{r['us_per_step']:.1f}",
+                                   "" if math.isnan(r["share"]) else f"{100 * r['share']:.1f} %"] for r in prof])
+        print(f"\n## CPU time per step of {MEPAM_ID} (defaults), by callee of env.step "
+              f"({args.profile_steps:,} steps)\n\n`python -m agents.benchmark env --skip-sweep --skip-speed-table "
+              f"--profile-steps {args.profile_steps}`\n")
+        print(table)
+        R.write_text(out / "step_profile.md", table)
+        summary["step_profile"] = prof
     if not args.skip_sweep:
         n = args.sweep_steps if args.sweep_steps is not None else (2_700 if args.quick else 100_000)
         cells = sweep_cells(n)
@@ -323,5 +389,6 @@ def run(args: argparse.Namespace) -> int:
                       f"{s['first_traceback']}")
     summary["runtime_s"] = total.elapsed_s
     R.write_text(out / "summary.json", json.dumps(summary, indent=2, default=float))
-    print(f"\nwrote {out}/speed.{{md,csv}}, sweep.md, summary.json; total run time {total.elapsed_s:.1f} s")
+    written = [n for n in ("speed.md", "speed.csv", "step_profile.md", "sweep.md", "summary.json") if (out / n).exists()]
+    print(f"\nwrote {out}/ {', '.join(written)}; total run time {total.elapsed_s:.1f} s")
     return 1 if failed else 0
