@@ -198,8 +198,11 @@ def test_true_lines_of_nominal_device_are_the_nominal_lines():
 # ---- MuJoCo model of a true device -----------------------------------------------------
 @pytest.fixture(scope="module")
 def true_sim(device):
+    """The device's geometry without its clearances (their play moves the platform off the rigid FK:
+    tests/test_device_play.py)."""
+    from dataclasses import replace
     from mepam_env.sim import MEPaMSim
-    s = MEPaMSim(device=device)
+    s = MEPaMSim(device=replace(device, hinge_clearance_m=0.0, joint_clearance_m=0.0))
     yield s
     s.close()
 

@@ -13,8 +13,9 @@ pose of the true device. Estimates, both with the NOMINAL model only:
 
 Errors: handle (platform centroid) position, m, and rotation angle, rad; median and p90.
 The ``none`` row is the noise floor of each estimate on the nominal device; belt
-compliance, backlash and clearances are not modelled yet (not in the table); friction does
-not act in a static study. Also measured: Newton FK accuracy against an independent
+compliance, backlash and clearances depend on the loads and act in the simulation
+(``device.transmission``, ``sim.play``), so this kinematic table leaves them out (the presets'
+rows here have them off in effect: no torques); friction does not act in a static study. Also measured: Newton FK accuracy against an independent
 least-squares solve and its speed, and the cost of a new device at reset.
 
 Outputs in ``--out``: ``device_errors.md``, ``device_errors.csv``, ``device_errors.png``,
@@ -32,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from mepam_env.device import DeviceErrors, Encoders, TrueDevice, true_edge_lines
-from mepam_env.device.errors import ERROR_CLASSES, NOT_MODELLED, PRESETS
+from mepam_env.device.errors import ERROR_CLASSES, LOAD_DEPENDENT, PRESETS
 from mepam_env.kinematics import KinematicsError, forward_kinematics, inverse_kinematics, sample_workspace_poses
 from mepam_env.params import DEFAULT_PARAMS
 from mepam_env.pose import Pose
@@ -40,8 +41,10 @@ from mepam_env.vision.closed_form import LineEstimator
 
 from . import report as R
 
-STUDY_CLASSES = tuple(c for c in ERROR_CLASSES if c not in NOT_MODELLED and c != "friction")
-"""Classes in the table (``geometry`` = ``leg_chain`` + ``platform``)."""
+STUDY_CLASSES = tuple(c for c in ERROR_CLASSES if c not in LOAD_DEPENDENT and c != "friction")
+"""Classes in the table (``geometry`` = ``leg_chain`` + ``platform``); the load-dependent classes
+(belt, backlash, clearances) need the joint loads: ``python -m agents.benchmark calibration`` and
+``docs/device_errors.md`` measure them in the simulation."""
 NOISES = {"none": "none", "paper": "paper", "gauss0.3": ("gaussian", 0.3)}
 ESTIMATES = ("encoder",) + tuple(f"vision_{k}" for k in NOISES)
 
@@ -237,11 +240,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--poses", type=int, default=50, help="static workspace poses per device")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--reset-only", action="store_true", help="only the env reset overhead")
+    parser.add_argument("--step-cost", action="store_true",
+                        help="only the step cost of the load-dependent errors (steps per CPU-s, none vs typical)")
 
 
 def run(args: argparse.Namespace) -> int:
     n_dev, n_pose = (5, 10) if args.quick else (args.devices, args.poses)
     out = R.ensure_dir(args.out)
+    if args.step_cost:
+        from .device_errors_cost import step_cost, step_cost_text
+        text = step_cost_text(step_cost()) + f"\n{R.cpu_summary()}\n"
+        R.write_text(out / "step_cost.md", text)
+        print(text)
+        return 0
     if args.reset_only:
         ro = env_reset_overhead()
         text = (f"Default episode (2 s, vision, paper noise, zero action): {ro['episode_s']:.2f} s wall; reset "

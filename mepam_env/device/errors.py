@@ -18,10 +18,13 @@ leg_direction_rad     0.05 deg    leg_direction       alpha_i and the pivot-axis
 encoder_offset_rad    0.1 deg     encoder_offset      zero of each of the 6 encoders: homing against a
                                                       mechanical stop / index repeatability
 encoder_counts        16384       encoder_resolution  14-bit absolute magnetic encoder (0 = ideal)
-belt_stiffness        200 N m/rad belt_compliance     timing belt, ~10 N/mm at the handle (NOT modelled yet)
-backlash_rad          0.03 deg    backlash            half dead band motor -> pulley (NOT modelled yet)
-hinge_clearance_m     1e-5 m      hinge_clearance     arm hinges, below A_i (NOT modelled yet)
-joint_clearance_m     1e-5 m      joint_clearance     cylindrical and universal joints (NOT modelled yet)
+belt_stiffness        200 N m/rad belt_compliance     timing belt, ~10 N/mm at the handle: quasi-static series
+                                                      elasticity motor -> pulley (``device.transmission``)
+backlash_rad          0.03 deg    backlash            half dead band motor -> pulley (``device.transmission``)
+hinge_clearance_m     1e-5 m      hinge_clearance     radial play of the two arm hinges, below A_i: the child
+                                                      body rests against the bore along the load (``sim.play``)
+joint_clearance_m     1e-5 m      joint_clearance     play of the cylindrical + universal joint at B_i, above
+                                                      A_i: the platform vertex against it (``sim.play``)
 friction_nm           5e-3 N m    friction            Coulomb friction of each actuated joint (bearings,
                                                       belts): MuJoCo ``frictionloss``
 leg_radius_m          1e-5 m      leg_radius          precision-ground rod, ISO h6 (-0 / -13 um on 20 mm)
@@ -37,6 +40,7 @@ stiffness and 2x the friction; ``none`` is the nominal device (the env's default
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from dataclasses import dataclass, field, fields, replace
@@ -70,8 +74,12 @@ ERROR_CLASSES: dict[str, tuple[str, ...]] = {
 }
 """Error class -> the DeviceErrors fields it sets (the table of DESIGN.md section 7)."""
 
-NOT_MODELLED = ("belt_compliance", "backlash", "hinge_clearance", "joint_clearance")
-"""Classes stored on the TrueDevice but not yet acting in the simulation."""
+NOT_MODELLED: tuple[str, ...] = ()
+"""Classes stored on the TrueDevice but not acting in the simulation (none since the belt, backlash
+and clearance models; kept for callers that filtered on it)."""
+LOAD_DEPENDENT = ("belt_compliance", "backlash", "hinge_clearance", "joint_clearance")
+"""Classes whose effect depends on the loads (torques, joint forces): they act in the simulation and
+the encoder readings, not in a purely kinematic study."""
 
 _DEG = math.pi / 180.0
 MAX_ASSEMBLY_TRIES = 20
@@ -239,8 +247,11 @@ class TrueDevice:
         encoder_offsets_rad: (6,) true zero errors: reading = motor angle + offset (then quantised).
         encoder_counts_per_rev: resolution (0 = ideal).
         friction_nm: Coulomb friction of each actuated joint (N m, MuJoCo frictionloss).
-        belt_stiffness_nm_per_rad, backlash_rad, hinge_clearance_m, joint_clearance_m: stored,
-            not yet acting (``NOT_MODELLED``).
+        belt_stiffness_nm_per_rad: belt stiffness at the driven pulley (N m/rad, inf = rigid) and
+            backlash_rad: half dead band, both between motor and joint (:mod:`~mepam_env.device.transmission`:
+            they act on what the encoders read).
+        hinge_clearance_m, joint_clearance_m: radial play of the arm hinges and of the joints at
+            B_i (:mod:`mepam_env.sim.play`: they move the bodies in the simulation).
         camera: the true leg camera (renders and analytic lines); nominal_camera: what the
             estimators assume.
         nominal: the nominal MEPaMParams (the controller's model); errors: the DeviceErrors drawn from.
@@ -271,6 +282,11 @@ class TrueDevice:
         object.__setattr__(self, "encoder_counts_per_rev",
                            _v.integer("TrueDevice", "encoder_counts_per_rev", self.encoder_counts_per_rev, lo=0))
         object.__setattr__(self, "friction_nm", _v.nonneg("TrueDevice", "friction_nm", self.friction_nm, "N m"))
+        object.__setattr__(self, "belt_stiffness_nm_per_rad", _v.scalar(
+            "TrueDevice", "belt_stiffness_nm_per_rad", self.belt_stiffness_nm_per_rad, lo=0.0, lo_open=True,
+            unit="N m/rad", allow_inf=True))
+        for name in ("backlash_rad", "hinge_clearance_m", "joint_clearance_m"):
+            object.__setattr__(self, name, _v.nonneg("TrueDevice", name, getattr(self, name)))
 
     @classmethod
     def nominal_device(cls, params: MEPaMParams | None = None, camera: PinholeCamera | None = None) -> "TrueDevice":
@@ -279,14 +295,23 @@ class TrueDevice:
         cam = camera or DEFAULT_CAMERA
         return cls(DeviceGeometry.from_params(p), np.zeros(6), camera=cam, nominal_camera=cam, nominal=p)
 
-    @property
+    @functools.cached_property
     def device_id(self) -> str:
         h = hashlib.sha1(self.geometry.packed().tobytes())
         h.update(self.encoder_offsets_rad.tobytes())
         c = self.camera
         h.update(np.array([c.fx_px, c.fy_px, c.cx_px, c.cy_px, *c.rotation.reshape(-1), *c.position_m,
                            self.encoder_counts_per_rev, self.friction_nm]).tobytes())
+        if self.has_load_errors:
+            h.update(np.array([self.belt_stiffness_nm_per_rad, self.backlash_rad, self.hinge_clearance_m,
+                               self.joint_clearance_m]).tobytes())
         return h.hexdigest()[:12]
+
+    @property
+    def has_load_errors(self) -> bool:
+        """A finite belt stiffness, a backlash or a clearance (the :data:`LOAD_DEPENDENT` classes)."""
+        return not math.isinf(self.belt_stiffness_nm_per_rad) or self.backlash_rad > 0.0 or \
+            self.hinge_clearance_m > 0.0 or self.joint_clearance_m > 0.0
 
     @property
     def is_nominal(self) -> bool:
@@ -326,6 +351,11 @@ class TrueDevice:
             "encoder_offsets_rad": [float(x) for x in self.encoder_offsets_rad],
             "encoder_counts_per_rev": int(self.encoder_counts_per_rev),
             "friction_nm": float(self.friction_nm),
+            "belt_stiffness_nm_per_rad": None if math.isinf(self.belt_stiffness_nm_per_rad)
+            else float(self.belt_stiffness_nm_per_rad),  # None: rigid
+            "backlash_rad": float(self.backlash_rad),
+            "hinge_clearance_m": float(self.hinge_clearance_m),
+            "joint_clearance_m": float(self.joint_clearance_m),
             "camera_position_m": [float(x) for x in self.camera.position_m],
         }
 

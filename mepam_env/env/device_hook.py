@@ -82,7 +82,7 @@ class DeviceModel:
         if dev is not self.device:
             apply_device(sim, dev, self.camera)
             self.device = dev
-            self.encoders = Encoders(dev)
+            self.encoders = Encoders(dev, sim)
             self._hook_source(source, dev)
 
     def _hook_source(self, source, dev: TrueDevice) -> None:

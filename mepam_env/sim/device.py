@@ -14,6 +14,9 @@ device, editing and resetting take ~12 ms, and the env's reset goes from 8.3 to 
   ``jnt_axis`` of ``leg{i}_u2``); the platform's vertex sites and joint spheres, centroid
   (``body_ipos``) and the handle body (``body_pos``);
 * Coulomb friction of the six actuated hinges (``dof_frictionloss``);
+* the joint clearances: a new :class:`~mepam_env.sim.play.ClearancePlay` (``sim.device_play``)
+  that moves the hinges' and the platform joints' frames along their loads before every step
+  (the belt compliance and backlash act on the encoders: ``device.transmission``);
 * the leg camera (``cam_pos``, ``cam_quat``, ``cam_intrinsic``, ``cam_fovy``) and its housing;
 
 then ``mj_setConst``. Not edited: the link meshes (leg radius and link length in *rendered*
@@ -31,6 +34,7 @@ import numpy as np
 from ..device.errors import TrueDevice
 from ..geometry import DeviceGeometry
 from .model import (LEGS, leg_rotation, mat2quat, mujoco_camera_rotation, pivot_point, ujoint_offset)
+from .play import clearance_play
 
 
 def _box_inertia(m: float, a: float, b: float, c: float) -> list[float]:
@@ -44,6 +48,8 @@ def apply_device(sim, device: TrueDevice | None, nominal_camera=None) -> None:
     m = sim.model
     p = sim.params
     o = sim.options
+    if sim.device_play is not None:  # the previous device's play off the bodies before rewriting them
+        sim.device_play.clear()
     if device is None:
         geom = DeviceGeometry.from_params(p)
         friction = 0.0
@@ -96,6 +102,7 @@ def apply_device(sim, device: TrueDevice | None, nominal_camera=None) -> None:
     m.body("handle").pos[:] = c
     _apply_camera(m, cam)
     mujoco.mj_setConst(m, sim.data)
+    sim.device_play = clearance_play(m, sim.data, device)
     sim.device = device
     sim.kinematics = p if device is None else geom
     sim.camera = cam

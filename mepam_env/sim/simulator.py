@@ -22,6 +22,7 @@ from .hand import DEFAULT_HAND, HandParams
 from ..kinematics.home import home_pose
 from .model import DEFAULT_CAMERA, DEFAULT_OPTIONS, HAND_GEOM_GROUP, LEG_GEOM_GROUP, LEGS, SimOptions, build_spec
 from .physics import ACTUATOR_NAMES, Physics
+from .play import clearance_play
 
 _JOINT_FIELDS = {
     "arm_a": "theta_a", "sun": "theta_sun", "arm_b": "phi_b", "slide": "slide", "cyl": "cyl", "u1": "u1", "u2": "u2",
@@ -72,6 +73,8 @@ class MEPaMSim:
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
+        self.device_play = clearance_play(self.model, self.data, device)
+        """The true device's joint play (:mod:`~mepam_env.sim.play`), None without clearances."""
         self.physics = Physics(self.model, self.data, self.kinematics)
         """Named read-only queries of the state (:class:`~mepam_env.sim.physics.Physics`)."""
         ph = self.physics
@@ -118,6 +121,8 @@ class MEPaMSim:
             UnreachablePoseError (ValueError): from the inverse kinematics.
         """
         q = inverse_kinematics(pose, self.kinematics)
+        if self.device_play is not None:  # pins centred in their bores (the play settles from the next step)
+            self.device_play.clear()
         d = self.data
         d.qvel[:] = 0.0
         d.qacc[:] = 0.0
@@ -248,15 +253,20 @@ class MEPaMSim:
         if self._ctrl_scatter is not None:
             self.data.ctrl[self._ctrl_scatter] = self._ctrl
         m, d = self.model, self.data
+        play = self.device_play
         if not self._uses_arm:  # applied wrench constant over the step: plain mj_step
             self._update_hand_forces()
             for _ in range(int(n)):
                 mujoco.mj_step(m, d)
+                if play is not None:
+                    play.update()
             return
         for _ in range(int(n)):  # arm spring from this step's positions and velocities
             mujoco.mj_step1(m, d)
             self._update_hand_forces()
             mujoco.mj_step2(m, d)
+            if play is not None:
+                play.update()
 
     def step_clipped(self, torques: np.ndarray, n: int = 1) -> None:
         """:meth:`step` for torques already within the motor limits (float64 (6,)): the
@@ -264,11 +274,13 @@ class MEPaMSim:
         self._ctrl[:] = torques
         if self._ctrl_scatter is not None:
             self.data.ctrl[self._ctrl_scatter] = self._ctrl
-        m, d = self.model, self.data
+        m, d, play = self.model, self.data, self.device_play
         for _ in range(n):
             mujoco.mj_step1(m, d)
             self._update_hand_forces()
             mujoco.mj_step2(m, d)
+            if play is not None:
+                play.update()
 
     def pd_torques(self, q_ref, qd_ref, kp: float, kd: float) -> np.ndarray:
         """``kp (q_ref - q) + kd (qd_ref - qd)`` (N m) on the motor angles: a servo for scripted motions."""
