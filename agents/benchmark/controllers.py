@@ -145,7 +145,8 @@ def run_job(job: dict) -> dict:
     """One episode of the grid -> metrics (and arrays for the plots when ``job['keep']``)."""
     out = {k: job[k] for k in ("source", "controller", "task", "profile", "seed")}
     try:
-        kw = {**controller_env_kwargs(job["controller"], job["runs"]), **SOURCES[job["source"]], **RESET_NOISE}
+        kw = {**controller_env_kwargs(job["controller"], job["runs"]), **SOURCES[job["source"]], **RESET_NOISE,
+              "device_errors": job.get("device_errors", "none")}
         env = MEPaMHapticEnv(task=make_task(job["task"]), profile=job["profile"], episode_length_s=job["episode_s"],
                              **kw)
         agent = make_agent(job["controller"], env, job["runs"])
@@ -180,7 +181,8 @@ def run_job(job: dict) -> dict:
 
 # ---- grid and aggregation ------------------------------------------------------------
 
-def build_jobs(sources, controllers, tasks, profiles, seeds: int, episode_s: float, runs: dict[str, str]) -> list:
+def build_jobs(sources, controllers, tasks, profiles, seeds: int, episode_s: float, runs: dict[str, str],
+               device_errors: str = "none") -> list:
     plot_task = "wall" if "wall" in tasks else tasks[0]
     plot_profile = "ramp" if "ramp" in profiles else profiles[0]
     jobs = []
@@ -191,7 +193,7 @@ def build_jobs(sources, controllers, tasks, profiles, seeds: int, episode_s: flo
                 for prof in profiles:
                     for s in range(1 if slow else seeds):
                         jobs.append(dict(source=src, controller=ctrl, task=task, profile=prof, seed=s,
-                                         episode_s=episode_s, runs=runs,
+                                         episode_s=episode_s, runs=runs, device_errors=device_errors,
                                          keep=(task == plot_task and prof == plot_profile and s == 0)))
     return jobs
 
@@ -279,6 +281,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--controllers", nargs="+", default=list(BASE_CONTROLLERS), choices=BASE_CONTROLLERS)
     parser.add_argument("--episode-s", type=float, default=None, help="episode length (default 2 s; --quick 1.5 s)")
     parser.add_argument("--workers", type=int, default=1, help="worker processes (steps/s is then per worker)")
+    parser.add_argument("--device-errors", default="none", choices=("none", "typical", "worn"),
+                        help="simulated device errors (env device_errors; a device per seed, the same for every "
+                             "source and controller)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -305,7 +310,8 @@ def run(args: argparse.Namespace) -> int:
     print(R.cpu_summary())
     print(f"grid: {len(sources)} sources x {len(controllers)} controllers x {len(tasks)} tasks x {len(profiles)} "
           f"profiles x {seeds} seeds, {episode_s:g} s episodes; workers {args.workers}")
-    jobs = build_jobs(sources, controllers, tasks, profiles, seeds, episode_s, runs)
+    device_errors = getattr(args, "device_errors", "none")
+    jobs = build_jobs(sources, controllers, tasks, profiles, seeds, episode_s, runs, device_errors)
     with R.Stopwatch() as sw:
         episodes = run_jobs(jobs, args.workers)
     errors = [e for e in episodes if "error" in e]
@@ -337,6 +343,7 @@ def run(args: argparse.Namespace) -> int:
     R.write_text(out / "run.json", json.dumps({
         "quick": bool(args.quick), "sources": sources, "controllers": controllers, "tasks": tasks,
         "profiles": profiles, "seeds": seeds, "episode_s": episode_s, "runs": runs, "notes": notes,
+        "device_errors": device_errors,
         "runtime_s": total.elapsed_s, "cpu": R.cpu_info()}, indent=2, default=str))
     print("\n## Notes")
     for n in notes:

@@ -240,6 +240,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--poses", type=int, default=50, help="static workspace poses per device")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--reset-only", action="store_true", help="only the env reset overhead")
+    parser.add_argument("--haptic", action="store_true",
+                        help="only the wall rendered through each pose source, none vs typical devices "
+                             "(--devices devices, default 20; try 5)")
     parser.add_argument("--step-cost", action="store_true",
                         help="only the step cost of the load-dependent errors (steps per CPU-s, none vs typical)")
 
@@ -247,6 +250,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     n_dev, n_pose = (5, 10) if args.quick else (args.devices, args.poses)
     out = R.ensure_dir(args.out)
+    if args.haptic:
+        from .device_errors_haptic import haptic_rows, haptic_table
+        rows = haptic_rows(devices=5 if args.quick else args.devices)
+        text = haptic_table(rows) + f"\n\n{R.cpu_summary()}\n"
+        R.write_text(out / "haptic.md", text)
+        R.write_csv(out / "haptic.csv", list(rows[0]), [list(r.values()) for r in rows])
+        print(text)
+        return 0
     if args.step_cost:
         from .device_errors_cost import step_cost, step_cost_text
         text = step_cost_text(step_cost()) + f"\n{R.cpu_summary()}\n"

@@ -64,13 +64,15 @@ def start_centroid():
 
 
 def wall_episode(stiffness: float, damping: float, gap_m: float, env_kw: dict, profile_kw: dict,
-                 episode_s: float, seed: int) -> dict:
-    """One episode against a floor ``gap_m`` below the start centroid with the zero residual."""
+                 episode_s: float, seed: int, device_errors="none") -> dict:
+    """One episode against a floor ``gap_m`` below the start centroid with the zero residual
+    (``device_errors``: the env argument, e.g. ``"typical"``: a device drawn from ``seed``)."""
     c = start_centroid()
     wall = PlaneWall(point_m=(c[0], c[1], c[2] - gap_m), normal=(0.0, 0.0, 1.0), stiffness_n_per_m=stiffness,
                      damping_ns_per_m=damping)
     env = MEPaMHapticEnv(task=wall, profile=make_profile("push_into_wall", **profile_kw),
-                         reset_noise_m=0.0, reset_noise_rad=0.0, episode_length_s=episode_s, **env_kw)
+                         reset_noise_m=0.0, reset_noise_rad=0.0, episode_length_s=episode_s,
+                         **{"device_errors": device_errors, **env_kw})
     rec = PoseRecorder()
     res = run_episode(env, ZeroResidual(env.action_space), seed=seed, frame_fn=rec)
     env.close()
@@ -83,7 +85,7 @@ def wall_episode(stiffness: float, damping: float, gap_m: float, env_kw: dict, p
 
 # ---- (a) ------------------------------------------------------------------------------
 
-def static_accuracy(quick: bool, seeds: int, gap_m: float) -> list[dict]:
+def static_accuracy(quick: bool, seeds: int, gap_m: float, device_errors="none") -> list[dict]:
     k = 2000.0
     b = PASSIVITY_MARGIN * passivity_min_damping(k, DEFAULT_CONTROL_DT_S)
     ramp, length = (0.5, 1.5) if quick else (1.0, 3.0)
@@ -92,7 +94,8 @@ def static_accuracy(quick: bool, seeds: int, gap_m: float) -> list[dict]:
         per = []
         noisy = isinstance(env_kw.get("noise"), tuple)  # 'paper' (pixel rounding) and 'none' are deterministic
         for s in range(seeds if noisy else 1):
-            ep = wall_episode(k, b, gap_m, env_kw, {"peak_force_n": 3.0, "ramp_s": ramp}, length, seed=s)
+            ep = wall_episode(k, b, gap_m, env_kw, {"peak_force_n": 3.0, "ramp_s": ramp}, length, seed=s,
+                              device_errors=device_errors)
             felt = window_mean(ep["t"], ep["felt_n"], SETTLE_WINDOW_S)
             ideal = window_mean(ep["t"], ep["ideal_n"], SETTLE_WINDOW_S)
             w = ep["t"] >= ep["t"][-1] - SETTLE_WINDOW_S + 1e-12
@@ -127,7 +130,7 @@ def a_table(rows: list[dict]) -> str:
 
 # ---- (b) ------------------------------------------------------------------------------
 
-def dynamic_response(quick: bool, gap_m: float) -> tuple[list[dict], dict]:
+def dynamic_response(quick: bool, gap_m: float, device_errors="none") -> tuple[list[dict], dict]:
     k, dt = 5000.0, DEFAULT_CONTROL_DT_S
     kt2 = passivity_min_damping(k, dt)
     length = 1.5 if quick else 3.5
@@ -135,7 +138,7 @@ def dynamic_response(quick: bool, gap_m: float) -> tuple[list[dict], dict]:
     rows, traces = [], {}
     for label, b in R.progress(cases, "wall (b)"):
         ep = wall_episode(k, b, gap_m, {"pose_source": "oracle"}, {"peak_force_n": 3.0, "ramp_s": 0.05}, length,
-                          seed=0)
+                          seed=0, device_errors=device_errors)
         sr = step_response(ep["t"], ep["penetration_m"], SETTLE_WINDOW_S, band=0.02)
         felt = window_mean(ep["t"], ep["felt_n"], SETTLE_WINDOW_S)
         ideal = window_mean(ep["t"], ep["ideal_n"], SETTLE_WINDOW_S)
@@ -174,6 +177,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="seeds per random (gaussian) source in (a) (default 3; quick 1)")
     parser.add_argument("--gap-a-mm", type=float, default=1.0, help="(a): wall this far below the start centroid")
     parser.add_argument("--gap-b-mm", type=float, default=0.5, help="(b): wall this far below the start centroid")
+    parser.add_argument("--device-errors", default="none", choices=("none", "typical", "worn"),
+                        help="simulated device errors (env device_errors; a device per seed)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -181,12 +186,13 @@ def run(args: argparse.Namespace) -> int:
     out = R.ensure_dir(args.out)
     seeds = args.seeds or (1 if args.quick else 3)
     print(R.cpu_summary())
-    rows_a = static_accuracy(args.quick, seeds, args.gap_a_mm * 1e-3)
+    device_errors = getattr(args, "device_errors", "none")
+    rows_a = static_accuracy(args.quick, seeds, args.gap_a_mm * 1e-3, device_errors)
     ta = a_table(rows_a)
     print(f"\n## (a) Static wall accuracy: K = 2,000 N/m, b = {rows_a[0]['b']:.2f} N s/m, quasi-static push to 3 N"
           f" (mean over the last {SETTLE_WINDOW_S} s)\n")
     print(ta)
-    rows_b, traces = dynamic_response(args.quick, args.gap_b_mm * 1e-3)
+    rows_b, traces = dynamic_response(args.quick, args.gap_b_mm * 1e-3, device_errors)
     tb = b_table(rows_b)
     print(f"\n## (b) 5,000 N/m wall at 1 kHz: passivity damping b > K T/2 = {rows_b[0]['KT/2']:.2f} N s/m\n")
     print(tb)
