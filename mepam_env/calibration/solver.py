@@ -23,8 +23,10 @@ import numpy as np
 
 from .leg_model import FREE, N_PARAMS, PARAM_NAMES, SCALES, leg_jacobian
 
-RANK_TOL = 1e-7
-"""Singular values below ``RANK_TOL * s_max`` of the scaled Jacobian count as zero."""
+RANK_TOL = 1e-4
+"""Singular values below ``RANK_TOL * s_max`` of the scaled Jacobian count as zero (the free
+parameters' smallest is ~2e-3 of the largest with 20-50 workspace poses; ``r``'s, exactly 0 for
+exact lines, stays below 1e-5 with the paper's noise)."""
 MIN_POSES = 6
 """Fewer static poses than this cannot identify the 10 free parameters of a leg (6 residuals per
 pose but only 2 independent in A_i, plus the 2 direction components shared by every pose)."""
@@ -94,9 +96,15 @@ def fit_leg(p0, q_ab, d_obs, u_obs, max_iterations: int = 30, lever_m: float = L
     the nominal vector ``p0`` (11,). Never raises on bad data and never returns NaN: too few or
     degenerate poses give ``ok=False`` with the unidentifiable parameters left at ``p0``."""
     p0 = np.asarray(p0, dtype=np.float64).copy()
+    if p0.shape != (N_PARAMS,) or not np.all(np.isfinite(p0)):
+        raise ValueError(f"fit_leg: p0 must be {N_PARAMS} finite values ({', '.join(PARAM_NAMES)}), got shape "
+                         f"{p0.shape}")
     free = np.array(FREE)
-    q_ab = np.asarray(q_ab, dtype=np.float64).reshape(-1, 2)
+    q_ab = np.asarray(q_ab, dtype=np.float64)
     n = len(q_ab)
+    for name, v, cols in (("q_ab", q_ab, 2), ("d_obs", np.asarray(d_obs), 3), ("u_obs", np.asarray(u_obs), 3)):
+        if v.shape != (n, cols):
+            raise ValueError(f"fit_leg: {name} must have shape ({n}, {cols}), got {v.shape}")
     if n == 0:
         inf = np.full(N_PARAMS, math.inf)
         inf[[i for i in range(N_PARAMS) if i not in FREE]] = 0.0
@@ -123,11 +131,12 @@ def fit_leg(p0, q_ab, d_obs, u_obs, max_iterations: int = 30, lever_m: float = L
             lam *= 0.5
             if lam < 1e-6:
                 break
-        if lam < 1e-6:
-            converged = bool(np.max(np.abs(step) / scales) < 1e-6)
+        if lam < 1e-6:  # no decrease along the Gauss-Newton step: at the minimum up to rounding / noise
+            converged = bool(np.max(np.abs(step) / scales) < 1e-3)
             break
+        small = np.max(np.abs(lam * step) / scales)
         p, r, j, cost = trial, r_t, j_t, c_t
-        if np.max(np.abs(lam * step) / scales) < 1e-13:
+        if small < 1e-10:
             converged = True
             break
     js = j[:, free] * scales

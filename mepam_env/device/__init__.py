@@ -5,7 +5,7 @@ the nominal ``MEPaMParams``; only the simulation sees the true device."""
 
 from .encoders import Encoders
 from .errors import ERROR_CLASSES, PRESETS, DeviceErrors, TrueDevice, as_device_errors
-from .lines import TrueLineModel, true_edge_lines
+from .lines import TrueLineModel, edge_lines_of_axes, true_edge_lines
 
 __all__ = ["ERROR_CLASSES", "PRESETS", "DeviceErrors", "Encoders", "TrueDevice", "TrueLineModel",
-           "as_device_errors", "true_edge_lines"]
+           "as_device_errors", "edge_lines_of_axes", "true_edge_lines"]

@@ -45,9 +45,20 @@ def _normals(cam: PinholeCamera, a, y, radii) -> np.ndarray | None:
 def true_edge_lines(device: TrueDevice, pose: Pose, noise="none", rng: np.random.Generator | None = None):
     """Pixel lines (3, 2, 3) of the true device at its true ``pose`` in its true camera, or None when
     the camera centre is inside a leg. Unseen lines are zeros (paper / gaussian models)."""
+    a, y, radii, links = _axes(device, pose)
+    return edge_lines_of_axes(device, a, y, noise, rng)
+
+
+def edge_lines_of_axes(device: TrueDevice, a, y, noise="none", rng: np.random.Generator | None = None):
+    """:func:`true_edge_lines` of given true leg axes: points ``a`` (3, 3) (the A_i) and unit directions
+    ``y`` (3, 3) in F0 (e.g. the link bodies of a simulation, where the joint play moved them), with the
+    device's true radii, link lengths and camera."""
     kind, sigma = parse_noise(noise)
     cam = device.camera
-    a, y, radii, links = _axes(device, pose)
+    g = device.geometry
+    a, y = np.asarray(a, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    radii = np.array([leg.leg_radius_m for leg in g.legs])
+    links = np.array([leg.link_length_m for leg in g.legs])
     n = _normals(cam, a, y, radii)
     if n is None:
         return None
