@@ -166,3 +166,10 @@ def test_nominal_device_has_no_play_and_ideal_encoders():
     dev = replace(PRESETS["none"].sample(np.random.default_rng(0)))
     assert not dev.has_load_errors and Encoders(dev, sim).transmission is None
     sim.close()
+
+
+@pytest.mark.parametrize("field, value", [("backlash_rad", -1e-4), ("hinge_clearance_m", float("nan")),
+                                          ("belt_stiffness_nm_per_rad", 0.0), ("joint_clearance_m", -1.0)])
+def test_true_device_load_fields_validated(base_device, field, value):
+    with pytest.raises(ValueError, match=f"TrueDevice.{field}"):
+        replace(base_device, **{field: value})
