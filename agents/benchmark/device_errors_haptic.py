@@ -7,7 +7,9 @@ zero residual) on devices with ``device_errors="none"`` and ``"typical"`` (devic
 k, the same device for every source). Per source: felt-vs-ideal force RMSE (|felt - ideal| of the
 force vector over the whole episode, the ideal being the wall at the TRUE pose), the settled
 normal-force error (mean of the last 0.5 s), the mean estimation error and the largest energy the
-loop created (``max(0, max_t G)`` of :mod:`.traces`), median over the devices.
+loop created (``max(0, max_t G)`` of :mod:`.traces`), median over the devices whose episode ran to
+the end (``terminated`` counts the others: e.g. the vision estimator's integrity gate rejecting a
+true device's lines, so the source holds its estimate until the estimator timeout).
 """
 
 from __future__ import annotations
@@ -30,12 +32,13 @@ HAPTIC_SOURCES = (
 
 
 def haptic_rows(devices: int = 5, episode_s: float = 1.5, gap_m: float = 1e-3,
-                presets=("none", "typical")) -> list[dict]:
+                presets=("none", "typical"), sources=None) -> list[dict]:
     k = 2000.0
     b = PASSIVITY_MARGIN * passivity_min_damping(k, DEFAULT_CONTROL_DT_S)
     rows = []
     for preset in presets:
-        for label, kw in R.progress(HAPTIC_SOURCES, f"haptic {preset}"):
+        for label, kw in R.progress([s for s in HAPTIC_SOURCES if sources is None or s[0] in sources],
+                                    f"haptic {preset}"):
             per = []
             for seed in range(devices if preset != "none" or isinstance(kw.get("noise"), tuple) else 1):
                 ep = wall_episode(k, b, gap_m, kw, {"peak_force_n": 3.0, "ramp_s": 0.5}, episode_s, seed,
@@ -48,16 +51,17 @@ def haptic_rows(devices: int = 5, episode_s: float = 1.5, gap_m: float = 1e-3,
                             "est_mm": float(res.estimation_error_m.mean() * 1e3),
                             "energy_mj": energy_created_j(ep["energy_j"]) * 1e3,
                             "terminated": bool(res.terminated)})
+            full = [p for p in per if not p["terminated"]] or per  # medians over the episodes that ran out
             rows.append({"device_errors": preset, "source": label, "devices": len(per),
-                         **{key: float(np.median([p[key] for p in per])) for key in
+                         **{key: float(np.median([p[key] for p in full])) for key in
                             ("rmse_n", "settled_err_n", "est_mm", "energy_mj")},
-                         "rmse_max_n": float(max(p["rmse_n"] for p in per)),
-                         "energy_max_mj": float(max(p["energy_mj"] for p in per)),
+                         "rmse_max_n": float(max(p["rmse_n"] for p in full)),
+                         "energy_max_mj": float(max(p["energy_mj"] for p in full)),
                          "terminated": sum(p["terminated"] for p in per)})
     return rows
 
 
-HEADERS = ("device_errors", "source", "devices", "force RMSE felt-ideal (N) median", "max over devices (N)",
+HEADERS = ("device_errors", "source", "devices", "force RMSE felt-ideal (N) median", "max (N)",
            "settled F_n error (N)", "est. error (mm)", "energy created (mJ) median", "max (mJ)", "terminated")
 
 
