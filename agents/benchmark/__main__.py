@@ -28,7 +28,8 @@ MODES: dict[str, tuple[str, str]] = {
                "edge lines extracted from rendered camera images vs the paper's 1-px noise: accuracy, speed"),
     "integrity": ("agents.benchmark.integrity",
                   "corrupted lines and images: estimates returned ok=True with a large error, false alarms"),
-    "calibration": ("agents.benchmark.calibration", "calibrate true devices from their leg camera: encoder + FK before / after"),
+    "calibration": ("agents.benchmark.calibration",
+                    "calibrate true devices from their leg camera: encoder + FK before / after"),
     "device-errors": ("agents.benchmark.device_errors",
                       "encoder + FK vs vision on non-nominal devices: each error class, typical, worn"),
 }

@@ -15,7 +15,9 @@ Errors: handle (platform centroid) position, m, and rotation angle, rad; median 
 The ``none`` row is the noise floor of each estimate on the nominal device; belt
 compliance, backlash and clearances depend on the loads and act in the simulation
 (``device.transmission``, ``sim.play``), so this kinematic table leaves them out (the presets'
-rows here have them off in effect: no torques); friction does not act in a static study. Also measured: Newton FK accuracy against an independent
+rows here have them off in effect: no torques); friction does not act in a static study.
+``--haptic`` (:mod:`.device_errors_haptic`) and ``--step-cost`` (:mod:`.device_errors_cost`)
+measure them in the simulation. Also measured: Newton FK accuracy against an independent
 least-squares solve and its speed, and the cost of a new device at reset.
 
 Outputs in ``--out``: ``device_errors.md``, ``device_errors.csv``, ``device_errors.png``,
