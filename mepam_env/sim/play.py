@@ -7,8 +7,9 @@ are large against the time scale of the play (a 10 um gap is crossed in well und
 the play is quasi-static: after every physics step, :meth:`ClearancePlay.update` reads each
 joint's force of that step from MuJoCo (``cfrc_int``, the force on a body from its parent,
 equality forces included; computed by the step itself, so an ``mj_forward`` in between, e.g. by
-``static_torques``, changes nothing) and moves the child's frame in its parent (``body_pos``) by ``-c F / sqrt(|F|^2 + F_0^2)`` (``F_0`` = :data:`FORCE_SCALE_N` keeps the offset
-continuous through zero load). The bodies really move: the platform, the links and their
+``static_torques``, changes nothing) and moves the child's frame in its parent (``body_pos``)
+by ``-c F / sqrt(|F|^2 + F_0^2)`` (``F_0`` = :data:`FORCE_SCALE_N` keeps the offset continuous
+through zero load), within a friction cone and after a settle ramp (below). The bodies really move: the platform, the links and their
 rendered images go where the play puts them, and the constraint solver closes the loops around
 the offsets. Where:
 
