@@ -65,6 +65,17 @@ def make_baseline(name: str, env, seed: int = 0):
     return cls(env.action_space)
 
 
+def load_agent_run(run_dir: str | Path, which: str = "final"):
+    """``(model, VecNormalize or None, config)`` of a run directory: :func:`agents.runs.load_run` for an SB3
+    run, :func:`agents.rllib.checkpoint.load_rllib_run` for an RLlib one (it has ``rllib.yaml``; ray is
+    imported only then)."""
+    from .rllib.checkpoint import is_rllib_run, load_rllib_run
+
+    if is_rllib_run(run_dir):
+        return load_rllib_run(run_dir, which)
+    return load_run(run_dir, which)
+
+
 class AgentSpec:
     """What to evaluate: a run directory or a baseline name, and the env kwargs it uses."""
 
@@ -75,7 +86,7 @@ class AgentSpec:
         self.run_dir, self.baseline, self.which = run_dir, baseline, which
         self.model = self.vecnorm = None
         if run_dir is not None:
-            self.model, self.vecnorm, cfg = load_run(run_dir, which)
+            self.model, self.vecnorm, cfg = load_agent_run(run_dir, which)
             self.env_kwargs = copy.deepcopy(cfg.env_kwargs)
             self.env_id = cfg.env_id
             self.label = f"{Path(run_dir).name} ({which})"
