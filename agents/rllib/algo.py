@@ -14,6 +14,11 @@ from .callbacks import MEPaMCallback
 from .config import ENV_NAME, RLlibSection, env_config, make_rllib_env, model_config, rllib_training
 
 
+SAMPLE_TIMEOUT_S = 3600.0
+"""Env runners' ``sample_timeout_s``: one sample() may take this long (RLlib's default 60 s is less than a
+1024-step rollout of a loaded 2-core machine)."""
+
+
 def register_env() -> None:
     """``ray.tune.register_env(ENV_NAME, make_rllib_env)`` (needs a running Ray: call after ``ray.init``)."""
     from ray.tune.registry import register_env as _register
@@ -45,7 +50,9 @@ def build_algo_config(cfg: RunConfig, section: RLlibSection):
     runner_kw = dict(num_env_runners=section.runners(cfg), num_envs_per_env_runner=section.num_envs_per_env_runner,
                      num_cpus_per_env_runner=section.num_cpus_per_env_runner,
                      rollout_fragment_length=section.rollout_fragment_length,
-                     gym_env_vectorize_mode="sync")
+                     gym_env_vectorize_mode="sync",
+                     # RLlib's default 60 s per sample() call drops the samples of a slow (shared) machine
+                     sample_timeout_s=SAMPLE_TIMEOUT_S)
     if n.enabled and n.norm_obs:
         runner_kw["env_to_module_connector"] = obs_filter_connector(n.clip_obs)
     conf = conf.env_runners(**runner_kw)

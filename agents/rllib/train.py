@@ -133,7 +133,7 @@ def run_training(cfg: RunConfig, section: RLlibSection, run_dir: Path, report=No
         while steps < cfg.total_timesteps:
             result = algo.train()
             steps = int(result.get("num_env_steps_sampled_lifetime", 0))
-            steps0 = steps0 if steps0 is not None else steps - int(result["env_runners"].get(
+            steps0 = steps0 if steps0 is not None else steps - int(result.get("env_runners", {}).get(
                 "num_env_steps_sampled", 0))
             metrics = {"env_steps": steps, **_scalars(result)}
             due_eval = eval_freq and (steps - last_eval >= eval_freq or steps >= cfg.total_timesteps)

@@ -1,0 +1,139 @@
+"""RLlib smoke tests (collected in the Ray venv: `make test-ray`; skipped where ray is not installed).
+
+One PPO iteration with 2 env runners on a local Ray instance (2 CPUs, 0.5 per runner), the checkpoint
+written and reloaded (same weights, same deterministic actions as the live module), the RMSE callback's
+step count, and an evaluation of the run directory through agents.evaluate whose pooled force RMSE matches
+a recomputation from the episodes' wrench arrays. The CLI's bad-input errors need no Ray.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+ray = pytest.importorskip("ray")
+
+from agents.rllib.checkpoint import CHECKPOINT_DIR, RLlibPolicy, is_rllib_run  # noqa: E402
+from agents.rllib.config import load_rllib_config, rllib_training  # noqa: E402
+
+N_STEPS, N_ENVS = 128, 2  # one iteration: train batch 256 env steps, 128 from each of the 2 env runners
+SMOKE = [f"hyperparams.n_steps={N_STEPS}", f"n_envs={N_ENVS}", "hyperparams.batch_size=128",
+         "hyperparams.n_epochs=2", "eval.enabled=false", "checkpoint.freq=0", "tensorboard=false", "verbose=0",
+         f"total_timesteps={N_STEPS * N_ENVS}", "rllib.num_cpus_per_env_runner=0.5",
+         "rllib.num_cpus_for_main_process=0.5"]
+
+
+@pytest.fixture
+def local_ray():
+    from agents.rllib.train import init_ray
+
+    init_ray(num_cpus=2)
+    yield
+    ray.shutdown()
+
+
+def test_mapping_of_the_shipped_ppo_config():
+    """SB3 names -> RLlib names, values unchanged; lin_3e-4 -> RLlib's [[0, 3e-4], [total, 0]] schedule."""
+    cfg, sec = load_rllib_config("ppo_residual_plucker")
+    t = rllib_training(cfg, sec)
+    hp = cfg.hyperparams
+    assert t["train_batch_size_per_learner"] == hp["n_steps"] * cfg.n_envs
+    assert (t["minibatch_size"], t["num_epochs"]) == (hp["batch_size"], hp["n_epochs"])
+    assert (t["gamma"], t["lambda_"], t["clip_param"]) == (hp["gamma"], hp["gae_lambda"], hp["clip_range"])
+    assert (t["vf_loss_coeff"], t["grad_clip"], t["entropy_coeff"]) == (hp["vf_coef"], hp["max_grad_norm"], 0.0)
+    assert t["lr"] == [[0, 3e-4], [cfg.total_timesteps, 0.0]]
+    assert t["use_kl_loss"] is False and math.isinf(t["vf_clip_param"])
+    assert sec.runners(cfg) == cfg.n_envs
+
+
+def test_one_ppo_iteration_two_runners_checkpoint_and_evaluation(local_ray, tmp_path):
+    from agents.evaluate import AgentSpec, evaluate
+    from agents.rllib.algo import build_algo_config
+    from agents.rllib.callbacks import SUM_KEYS
+    from agents.rllib.train import write_run_files
+
+    cfg, sec = load_rllib_config("ppo_residual_plucker", SMOKE)
+    algo = build_algo_config(cfg, sec).build_algo()
+    try:
+        assert algo.env_runner_group.num_remote_env_runners() == 2
+        module = algo.get_module()
+        # SB3's start: log std = policy_kwargs.log_std_init, near-zero mean (output layer x 0.01, zero bias)
+        np.testing.assert_allclose(module.pi.log_std.detach().numpy(), cfg.policy_kwargs["log_std_init"])
+        result = algo.train()
+        er = result["env_runners"]
+        assert er["num_env_steps_sampled"] == N_STEPS * N_ENVS
+        assert er[SUM_KEYS[2]] == N_STEPS * N_ENVS  # the callback saw every step once (chunk starts skipped)
+        assert math.isclose(er["force_rmse_n"], math.sqrt(er[SUM_KEYS[0]] / er[SUM_KEYS[2]]))
+        assert 0.0 < er["force_rmse_n"] < 50.0 and np.isfinite(er["moment_rmse_nm"])
+        run_dir = tmp_path / "run"
+        run_dir.mkdir()
+        write_run_files(cfg, sec, run_dir, command="test")
+        algo.save_to_path(str(run_dir / CHECKPOINT_DIR))
+        live = {k: v.detach().clone() for k, v in algo.get_module().state_dict().items()}
+        obs_state = algo.env_runner_group.foreach_env_runner(
+            lambda r: r.get_state(components="env_to_module_connector"), local_env_runner=False)[0]
+        obs_state = obs_state["env_to_module_connector"]
+    finally:
+        algo.stop()
+
+    assert is_rllib_run(run_dir)
+    policy = RLlibPolicy.from_checkpoint(run_dir / CHECKPOINT_DIR)
+    restored = policy.module.state_dict()
+    assert set(restored) <= set(live) and restored
+    for k, v in restored.items():
+        assert np.array_equal(v.numpy(), live[k].numpy()), k
+    # the observation filter: the merged statistics of both runners, as one runner holds them after the sync
+    rs = obs_state["MeanStdFilter"][None]["running_stats"][0]
+    assert policy.obs_filter.running_stats.n == rs["num_pushes"] >= N_STEPS * N_ENVS
+    # deterministic action = the Gaussian's mean of the restored module = an independent forward pass with
+    # the live weights on the same filtered observation (numpy MLP: tanh hidden layers, linear output)
+    rng = np.random.default_rng(0)
+    mean = policy.obs_filter.running_stats.mean
+    for _ in range(3):
+        obs = (mean + rng.normal(0, 1, mean.shape)).astype(np.float32)
+        x = policy.filtered(obs)
+        std = policy.obs_filter.running_stats.std  # RLlib's filter: (x - mean) / (std + 1e-6), clipped to +-10
+        np.testing.assert_allclose(x, np.clip((obs - mean) / (std + 1e-6), -10, 10), rtol=1e-5, atol=1e-5)
+        h = x.astype(np.float64)
+        enc = sorted(k for k in live if k.startswith("encoder.actor_encoder") and k.endswith("weight"))
+        for wk in enc:
+            h = np.tanh(live[wk].numpy() @ h + live[wk[:-6] + "bias"].numpy())
+        pi_w = sorted(k for k in live if k.startswith("pi.net") and k.endswith("weight"))
+        for wk in pi_w[:-1]:
+            h = np.tanh(live[wk].numpy() @ h + live[wk[:-6] + "bias"].numpy())
+        want = live[pi_w[-1]].numpy() @ h + live[pi_w[-1][:-6] + "bias"].numpy()
+        got, _ = policy.predict(obs, deterministic=True)
+        np.testing.assert_allclose(got, want, atol=1e-5)
+        assert np.all(np.abs(got) < 0.2)  # a near-zero residual after one small update
+
+    # agents.evaluate loads the RLlib run directory like an SB3 run; metrics = recomputation from the arrays
+    spec = AgentSpec(run_dir)
+    res = evaluate(spec, profiles=["ramp", "constant"], episodes=1, seed=1000, episode_length_s=0.1)
+    eps = [e for r in res.values() for e in r]
+    assert [e.length for e in eps] == [100, 100]
+    err = np.concatenate([e.wrench_felt[:, :3] - e.wrench_ideal[:, :3] for e in eps])
+    from agents.metrics import summarize
+
+    s = summarize(eps)
+    assert np.isfinite(s["force_rmse_n"]) and s["force_rmse_n"] > 0
+    assert math.isclose(s["force_rmse_n"], float(np.sqrt((err ** 2).sum(axis=1).mean())), rel_tol=1e-12)
+    again = evaluate(AgentSpec(run_dir), profiles=["ramp"], episodes=1, seed=1000, episode_length_s=0.1)
+    np.testing.assert_array_equal(again["ramp"][0].actions, res["ramp"][0].actions)  # reproducible
+
+
+def test_cli_bad_input_one_line_exit_2(tmp_path, capsys):
+    from agents.rllib.train import main
+
+    out = tmp_path / "run"
+    cases = [(["--set", "rllib.num_env_runner=2"], "rllib.num_env_runner"),
+             (["--set", "rllib.num_cpus_per_env_runner=-1"], "rllib.num_cpus_per_env_runner"),
+             (["--set", "hyperparams.gamma=1.5"], "hyperparams.gamma"),
+             (["--set", "algo=A2C"], "algo"),
+             (["--set", "hyperparams.target_kl=0.1"], "hyperparams.target_kl")]
+    for extra, key in cases:
+        rc = main(["-c", "ppo_residual_plucker", "--out", str(out), *extra])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1 and err[0].startswith("error: ") and key in err[0], (extra, err)
+        assert not out.exists()
