@@ -1,6 +1,6 @@
 # mepam-haptic: `make run` runs the main job, `make test` runs the test suite.
 # Both create/refresh the virtualenv .venv first (`make venv`); `make test` also runs the Ray smoke
-# tests (tests/ray/) in their own virtualenv .venv-ray (`make venv-ray`: requirements-ray.lock, which
+# tests (tests/test_ray_*.py) in their own virtualenv .venv-ray (`make venv-ray`: requirements-ray.lock, which
 # pins gymnasium 1.2.2 as ray[rllib]==2.60.0 requires; the main lock keeps gymnasium 1.4.0; docs/ray.md).
 
 PYTHON ?= python3
@@ -33,6 +33,7 @@ $(STAMP): pyproject.toml requirements.lock | $(PY)
 	touch $@
 
 VENV_RAY  := .venv-ray
+RAY_TESTS := tests/test_ray_rllib.py tests/test_ray_sweep.py
 PY_RAY    := $(VENV_RAY)/bin/python
 STAMP_RAY := $(VENV_RAY)/.installed
 
@@ -58,15 +59,15 @@ SEED ?= 1
 test: test-main test-ray
 
 test-main: venv
-	MUJOCO_GL=egl $(THREAD_CAPS) $(PY) -m pytest -q -n $(PYTEST_WORKERS) -p no:randomly --ignore=tests/ray $(PYTEST_ARGS)
+	MUJOCO_GL=egl $(THREAD_CAPS) $(PY) -m pytest -q -n $(PYTEST_WORKERS) -p no:randomly --ignore=tests/test_ray_rllib.py --ignore=tests/test_ray_sweep.py $(PYTEST_ARGS)
 
 # The Ray smoke tests, serially (each test starts and shuts down its own local Ray instance on the
 # machine's 2 CPUs); the workers' BLAS/OpenMP threads are capped by agents.rllib.train.WORKER_ENV.
 test-ray: venv-ray
-	MUJOCO_GL=egl OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(PY_RAY) -m pytest -q -p no:randomly tests/ray $(PYTEST_ARGS)
+	MUJOCO_GL=egl OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(PY_RAY) -m pytest -q -p no:randomly $(RAY_TESTS) $(PYTEST_ARGS)
 
 test-shuffled: venv
-	MUJOCO_GL=egl $(THREAD_CAPS) $(PY) -m pytest -q -n $(PYTEST_WORKERS) -p randomly --randomly-seed=$(SEED) --ignore=tests/ray $(PYTEST_ARGS)
+	MUJOCO_GL=egl $(THREAD_CAPS) $(PY) -m pytest -q -n $(PYTEST_WORKERS) -p randomly --randomly-seed=$(SEED) --ignore=tests/test_ray_rllib.py --ignore=tests/test_ray_sweep.py $(PYTEST_ARGS)
 
 # Mutation testing of the core modules (not part of `make test` or CI): a seeded, stratified sample of
 # ast mutants, each run against its module's tests with NUMBA_DISABLE_JIT=1 (tests/mutation/run_mutation.py;

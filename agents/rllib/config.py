@@ -122,9 +122,9 @@ def parse_section(d: Mapping) -> RLlibSection:
 def parse_rllib_config(raw: Mapping) -> tuple[RunConfig, RLlibSection]:
     """Validate a raw mapping (with an optional ``rllib`` section): the run config and the section."""
     d, section = split_raw(raw)
+    if str(d.get("algo", "")).upper() not in ALGOS:
+        raise ConfigError(f"algo: {d.get('algo')!r} has no RLlib mapping here; allowed: {list(ALGOS)}")
     cfg = parse_config(d)
-    if cfg.algo.upper() not in ALGOS:
-        raise ConfigError(f"algo: {cfg.algo!r} has no RLlib mapping here; allowed: {list(ALGOS)}")
     s = parse_section(section)
     hp_map = PPO_NAMES if cfg.algo.upper() == "PPO" else SAC_NAMES
     for k, v in cfg.hyperparams.items():

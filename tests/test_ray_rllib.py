@@ -71,7 +71,9 @@ def test_one_ppo_iteration_two_runners_checkpoint_and_evaluation(local_ray, tmp_
         run_dir.mkdir()
         write_run_files(cfg, sec, run_dir, command="test")
         algo.save_to_path(str(run_dir / CHECKPOINT_DIR))
-        live = {k: v.detach().clone() for k, v in algo.get_module().state_dict().items()}
+        (learner,) = [r.get() for r in algo.learner_group.foreach_learner(  # the learner's full module
+            lambda lr: {k: v.detach().clone() for k, v in lr.module["default_policy"].state_dict().items()})]
+        live = {k: v.detach().clone() for k, v in algo.get_module().state_dict().items()}  # inference module
         obs_state = algo.env_runner_group.foreach_env_runner(
             lambda r: r.get_state(components="env_to_module_connector"), local_env_runner=False)[0]
         obs_state = obs_state["env_to_module_connector"]
@@ -81,9 +83,11 @@ def test_one_ppo_iteration_two_runners_checkpoint_and_evaluation(local_ray, tmp_
     assert is_rllib_run(run_dir)
     policy = RLlibPolicy.from_checkpoint(run_dir / CHECKPOINT_DIR)
     restored = policy.module.state_dict()
-    assert set(restored) <= set(live) and restored
+    assert set(restored) == set(learner) and set(live) <= set(restored)
     for k, v in restored.items():
-        assert np.array_equal(v.numpy(), live[k].numpy()), k
+        assert np.array_equal(v.numpy(), learner[k].numpy()), k
+        if k in live:  # the env runners act with the same weights
+            assert np.array_equal(v.numpy(), live[k].numpy()), k
     # the observation filter: the merged statistics of both runners, as one runner holds them after the sync
     rs = obs_state["MeanStdFilter"][None]["running_stats"][0]
     assert policy.obs_filter.running_stats.n == rs["num_pushes"] >= N_STEPS * N_ENVS
