@@ -5,9 +5,9 @@ held-out profiles with :mod:`agents.evaluate`'s metrics.
     python -m agents.sweep --resume DIR          # continue an interrupted sweep (Tune's own restore)
 
 (``mepam-sweep`` once installed with the ``[ray]`` extra.) The sweep file (example:
-``agents/configs/sweep_residual_gate.yaml``)::
+``agents/configs/sweeps/residual_gate.yml``: ``python -m agents.sweep residual_gate``)::
 
-    name: sweep_residual_gate
+    name: residual_gate
     base: ppo_residual_plucker      # a run config (path or shipped name), as for agents.train
     backend: rllib                  # rllib (agents.rllib) or sb3 (agents.train), the same config either way
     set: {total_timesteps: 100000}  # overrides of every trial (dotted keys, as --set)
@@ -48,11 +48,32 @@ import yaml  # noqa: E402
 
 from .cli import USER_ERRORS, fail  # noqa: E402
 from .config import ConfigError, apply_overrides, load_raw, parse_config, parse_override  # noqa: E402
-from .paths import prog, results_dir  # noqa: E402
+from .paths import CONFIG_DIR, prog, results_dir  # noqa: E402
 
 BACKENDS = ("rllib", "sb3")
 SEARCH_KINDS = ("uniform", "loguniform", "choice")
 SPEC_FILE = "sweep.yaml"
+SWEEPS_DIR = CONFIG_DIR / "sweeps"
+"""The shipped sweep files (``NAME.yml``; a subfolder, so that they are not listed as run configs)."""
+
+
+def shipped_sweeps() -> list[str]:
+    return sorted(p.stem for p in SWEEPS_DIR.glob("*.yml"))
+
+
+def load_sweep_raw(name_or_path) -> dict:
+    """The mapping of a sweep file: a path, or the name of a shipped one (``agents/configs/sweeps/NAME.yml``)."""
+    p = Path(name_or_path)
+    if not p.is_file():
+        p = SWEEPS_DIR / f"{p.name.removesuffix('.yml')}.yml"
+        if not p.is_file():
+            raise FileNotFoundError(f"no sweep file {str(name_or_path)!r}: not a file, and not a shipped sweep "
+                                    f"(shipped: {', '.join(shipped_sweeps())})")
+    raw = yaml.safe_load(p.read_text()) or {}
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{p}: the top level must be a mapping")
+    raw.setdefault("name", p.stem)
+    return raw
 
 
 @dataclass(frozen=True)
@@ -323,7 +344,7 @@ def write_tables(s: SweepConfig, rows: list[dict], out: Path) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog("mepam-sweep", "agents.sweep"), description=__doc__.split("\n\n")[0])
-    p.add_argument("sweep", nargs="?", help="sweep YAML file (a path or a shipped name, e.g. sweep_residual_gate)")
+    p.add_argument("sweep", nargs="?", help="sweep YAML file (a path or a shipped name: residual_gate)")
     p.add_argument("--resume", metavar="DIR", help="continue the interrupted sweep in DIR (its sweep.yaml)")
     p.add_argument("--out", "-o", help="output directory (default: results/sweep/<name>)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -344,7 +365,7 @@ def main(argv=None) -> int:
                 raise FileNotFoundError(f"--resume {out}: no {SPEC_FILE} there (not a sweep directory)")
             raw = yaml.safe_load((out / SPEC_FILE).read_text())
         else:
-            raw = load_raw(args.sweep)
+            raw = load_sweep_raw(args.sweep)
         raw = apply_overrides(raw, [parse_override(o) for o in args.overrides])
         s, base = parse_sweep(raw)
         if not args.resume:

@@ -92,7 +92,7 @@ def _pyproject() -> dict:
 
 def test_console_scripts_parse_and_import():
     scripts = _pyproject()["project"]["scripts"]
-    assert set(scripts) == {"mepam-train", "mepam-evaluate", "mepam-benchmark"}
+    assert set(scripts) == {"mepam-train", "mepam-evaluate", "mepam-benchmark", "mepam-train-rllib", "mepam-sweep"}
     for target in scripts.values():
         module, _, func = target.partition(":")
         assert callable(getattr(import_module(module), func))

@@ -1,8 +1,8 @@
-# Ray Tune sweep (python -m agents.sweep sweep_residual_gate): the PPO residual policy of
+# Ray Tune sweep (python -m agents.sweep residual_gate): the PPO residual policy of
 # ppo_residual_plucker with and without the contact gate, x 2 seeds; each trial is evaluated on the
 # held-out profiles (vision source) against the zero residual on the same episodes.
 # 4 trials, 2 at a time on 2 CPUs (0.5 CPU for each trial's main process, 0.5 per env runner).
-name: sweep_residual_gate
+name: residual_gate
 base: ppo_residual_plucker
 backend: rllib  # --set backend=sb3: the same trials with agents.train (SB3)
 set:
