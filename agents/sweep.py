@@ -46,7 +46,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
-from .cli import USER_ERRORS, fail  # noqa: E402
+from .cli import USER_ERRORS, check_hyperparams, fail  # noqa: E402
 from .config import ConfigError, apply_overrides, load_raw, parse_config, parse_override  # noqa: E402
 from .paths import CONFIG_DIR, prog, results_dir  # noqa: E402
 
@@ -138,8 +138,8 @@ def parse_sweep(raw: dict) -> tuple[SweepConfig, dict]:
         if k not in ("cpus_per_trial", "max_concurrent"):
             raise ConfigError(f"unknown sweep key 'resources.{k}'; allowed: ['cpus_per_trial', 'max_concurrent']")
     base = apply_overrides(load_raw(s.base), [(k.split("."), v) for k, v in s.set.items()])
-    for point in _corners(s):  # every grid value (and the search bounds) parses
-        trial_config(s, base, point, s.seeds[0])
+    for point in [{}, *_corners(s)]:  # every grid value (and the search bounds) parses, in range
+        check_hyperparams(trial_config(s, base, point, s.seeds[0])[0].hyperparams)
     return s, base
 
 
@@ -372,7 +372,10 @@ def main(argv=None) -> int:
             out = Path(args.out) if args.out else results_dir("sweep") / s.name
             if out.exists() and any(out.iterdir()):
                 raise FileExistsError(f"output directory {out} exists; --resume {out} continues it, --out for another")
-    except (ConfigError, *USER_ERRORS) as e:
+        from .rllib.train import require_ray
+
+        require_ray()
+    except (ConfigError, ModuleNotFoundError, *USER_ERRORS) as e:
         return fail(e)
     from .rllib.train import init_ray
 

@@ -40,6 +40,18 @@ from ..runs import write_summary  # noqa: E402
 from .checkpoint import BEST_CHECKPOINT_DIR, CHECKPOINT_DIR, CHECKPOINTS_DIR, RLLIB_FILE, RLlibPolicy  # noqa: E402
 from .config import RLlibSection, dropped, parse_rllib_config, rllib_training, to_raw  # noqa: E402
 
+NO_RAY = ("ray is not installed here: the RLlib path has its own virtualenv (make venv-ray, then "
+          ".venv-ray/bin/python -m ...; docs/ray.md)")
+
+
+def require_ray() -> None:
+    """ModuleNotFoundError with :data:`NO_RAY` where ray is not importable (the main venv)."""
+    import importlib.util
+
+    if importlib.util.find_spec("ray") is None:
+        raise ModuleNotFoundError(NO_RAY)
+
+
 WORKER_ENV = {"MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 """Environment variables of Ray's worker processes (one BLAS/OpenMP thread each, offscreen MuJoCo)."""
 
@@ -251,7 +263,8 @@ def main(argv=None) -> int:
             if refusal:
                 return fail(refusal)
         check_env_kwargs(cfg.env_kwargs, cfg.env_id)
-    except (ConfigError, *USER_ERRORS) as e:
+        require_ray()
+    except (ConfigError, ModuleNotFoundError, *USER_ERRORS) as e:
         return fail(e)
     _interrupt_on_signals()
     try:
