@@ -19,6 +19,10 @@ name                 X_hat
 ``vision_fused``     ``vision_filtered`` that also fuses the encoders' forward
                      kinematics every control step
 ===================  ========================================================
+
+The latency-aware sources ``vision_predicted``, ``vision_image_predicted`` (camera-only
+prediction) and ``vision_complementary``, ``vision_image_complementary`` (encoder-vision fusion
+with the encoder bias removed) are in :mod:`~mepam_env.control.predicted`.
 """
 
 from __future__ import annotations
@@ -38,8 +42,9 @@ from ..vision.extraction import extract_leg_lines
 from ..vision.noise import EdgeLineModel, parse_noise
 from ..vision.so3 import exp_rotation
 from .pose_filter import EncoderMeasurement, PoseFilter
+from .predicted import IMAGE_STD_M_RAD, PREDICTED_SOURCES, make_predicted_source
 
-POSE_SOURCES = ("oracle", "encoder", "vision", "vision_image", "vision_filtered", "vision_fused")
+POSE_SOURCES = ("oracle", "encoder", "vision", "vision_image", "vision_filtered", "vision_fused") + PREDICTED_SOURCES
 
 
 class PoseSource:
@@ -303,4 +308,10 @@ def make_pose_source(
     if name in ("vision_filtered", "vision_fused"):
         inner = VisionPose(params, camera, camera_hz, camera_latency_s, noise)
         return FilteredPose(inner, fuse_encoders=name == "vision_fused", measurement_std_m_rad=measurement_std(noise))
+    if name in PREDICTED_SOURCES:
+        if name.startswith("vision_image"):
+            inner = VisionImagePose(params, camera, camera_hz, camera_latency_s, image_size)
+            return make_predicted_source(name, inner, IMAGE_STD_M_RAD)
+        inner = VisionPose(params, camera, camera_hz, camera_latency_s, noise)
+        return make_predicted_source(name, inner, measurement_std(noise))
     raise ValueError(f"pose_source must be one of {POSE_SOURCES}, got {name!r}")

@@ -7,6 +7,7 @@ import math
 
 from .. import validation as _v
 from ..control import POSE_SOURCES
+from ..control.passivity import as_passivity_params
 from ..params import MEPaMParams
 from ..sim import HandParams, SimOptions
 from ..vision.camera import PinholeCamera
@@ -32,6 +33,7 @@ def check_arguments(a: dict) -> None:
     _v.choice(o, "action_mode", a["action_mode"], ACTION_MODES)
     _v.choice(o, "pose_source", a["pose_source"], POSE_SOURCES)
     _v.choice(o, "residual_gate", a["residual_gate"], RESIDUAL_GATES)
+    as_passivity_params(a["passivity_control"])  # "none", "tdpc" or a PassivityParams
     try:
         parse_noise(a["noise"])  # checked for every source, so a typo never waits for a switch of source
     except (TypeError, ValueError) as e:

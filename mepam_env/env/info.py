@@ -31,6 +31,9 @@ physics_diverged          both       MuJoCo flagged a bad state this step (bool)
 task_id, profile_id       both       :data:`TASK_CODES` / :data:`PROFILE_CODES` index, -1 custom
 device_id                 both       the simulated device (``env.device_hook``): 0 nominal, else its
                                      48-bit id (the int of ``info["device"]["device_id"]``)
+passivity_damping         both       the passivity controller's variable damping this step (N s/m; 0
+                                     without ``passivity_control``)
+passivity_energy_j        both       its observer's energy absorbed at the motors so far (J)
 device                    full       at reset only: the true device's description (dict)
 termination_code          both       bitmask of :data:`TERMINATION_CODES`, 0 if running
 pose_true, pose_estimate  full       :class:`~mepam_env.pose.Pose`

@@ -12,6 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..control import POSE_SOURCES, GravityModel, HapticController, make_pose_source
+from ..control.passivity import PassivityController, as_passivity_params
 from ..kinematics import _kernels as KK
 from ..kinematics.home import home_centroid, home_pose
 from ..params import DEFAULT_PARAMS, MEPaMParams
@@ -125,7 +126,7 @@ class MEPaMHapticEnv(gym.Env):
     |---|---|---|
     | ``obs_mode`` | ``"plucker"`` | ``"plucker"``, ``"image"``, ``"state"`` |
     | ``action_mode`` | ``"residual"`` | ``"residual"``, ``"wrench"``, ``"torque"`` |
-    | ``pose_source`` | ``"vision"`` | ``"vision"``, ``"vision_image"``, ``"vision_filtered"``, ``"vision_fused"``, ``"encoder"``, ``"oracle"`` (:mod:`mepam_env.control.sources`) |
+    | ``pose_source`` | ``"vision"`` | ``"vision"``, ``"vision_image"``, ``"vision_filtered"``, ``"vision_fused"``, ``"encoder"``, ``"oracle"`` (:mod:`mepam_env.control.sources`); latency-aware: ``"vision_predicted"``, ``"vision_image_predicted"`` (camera only), ``"vision_complementary"``, ``"vision_image_complementary"`` (encoders + vision, bias removed; :mod:`mepam_env.control.predicted`) |
     | ``noise`` | ``"paper"`` | noise model of ``vision``: ``"none"``, ``"paper"``, ``("gaussian", sigma_px)`` |
     | ``task`` | ``"wall"`` | virtual environment: name, ``VirtualEnv`` or a sequence (one per episode) |
     | ``profile`` | training mix | user profile: name, ``Profile`` or a sequence (one per episode) |
@@ -150,6 +151,7 @@ class MEPaMHapticEnv(gym.Env):
     | ``info_mode`` | ``"full"`` | ``"full"`` (Pose objects and strings) or ``"scalars"`` (numbers and arrays only) |
     | ``params``, ``camera``, ``hand`` | paper | device, camera (v1: rolled 7.5 deg about its optical axis) and hand parameters |
     | ``sim_options`` | ``SimOptions()`` | numerical and rendering settings of the simulation (v1: the leg camera draws only the legs, without multisampling) |
+    | ``passivity_control`` | ``"none"`` | ``"tdpc"``: time-domain passivity observer + controller (Hannaford and Ryu) adds the variable damping that dissipates any energy the rendering created at the motors; a ``PassivityParams`` for other bounds (:mod:`mepam_env.control.passivity`; ``info["passivity_damping"]``, ``info["passivity_energy_j"]``) |
     | ``device_errors`` | ``"none"`` | the simulated device is not the nominal model: ``"typical"``, ``"worn"``, a ``DeviceErrors`` (new device per episode, from the env's seed) or a ``TrueDevice``; the controller and estimators keep the nominal model (``env.device_hook``) |
     | ``resample_device`` | True | False: keep the first episode's device |
 
@@ -211,6 +213,7 @@ class MEPaMHapticEnv(gym.Env):
         sim_options: SimOptions | None = None,
         device_errors: Any = "none",
         resample_device: bool = True,
+        passivity_control: Any = "none",
     ) -> None:
         self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         check_arguments(self._kwargs)
@@ -242,6 +245,8 @@ class MEPaMHapticEnv(gym.Env):
                                        noise, extraction_size)
         self.controller = HapticController(self.params,
                                            GravityModel.from_physics(self.physics) if gravity_compensation else None)
+        pc_params = as_passivity_params(passivity_control)
+        self.passivity = PassivityController(pc_params) if pc_params is not None else None
         self.scenario = Scenario(task, profile, self.params, self.dt)
         self._image_camera = self.camera.scaled(*self.image_size)
         self._image_period = 1.0 / camera_hz
@@ -333,6 +338,8 @@ class MEPaMHapticEnv(gym.Env):
         self._task_id = name_code(self.scenario.task_name, TASK_CODES)
         self._profile_id = name_code(self.scenario.profile_name, PROFILE_CODES)
         self.source.reset(start, q0, 0.0, np.random.default_rng(rng.integers(2**63)), self.sim)
+        if self.passivity is not None:
+            self.passivity.reset(self.device.read(q0))
         self.scenario.apply(0.0, self.sim)
         mujoco.mj_forward(self.sim.model, self.sim.data)
         self._capture_image(force=True)
@@ -380,12 +387,18 @@ class MEPaMHapticEnv(gym.Env):
             if self.residual_gate == "contact" and not fd.any():
                 scaled[:] = 0.0  # free space at X_hat: render F_d = 0 exactly
             np.add(fd, scaled, out=wc)
-            out = ctrl.torques(q, b_hat, wc)
         elif self.action_mode == "wrench":
             wc[:] = scaled
+        pc = self.passivity
+        if pc is not None:  # book the last period's energy, damp what the rendering created
+            pc.observe(q, qd)
+            pc.damp(wc, twist, self.dt)
+        if self.action_mode != "torque":
             out = ctrl.torques(q, b_hat, wc)
         else:
-            out = ctrl.torques(q, b_hat, None, scaled, gravity=False)
+            out = ctrl.torques(q, b_hat, wc if pc is not None else None, scaled, gravity=False)
+        if pc is not None:
+            pc.record(q, out.tau_nm, ctrl.gravity if self.action_mode != "torque" else None)
         self.scenario.apply(self._t, self.sim)
         self.sim.step_clipped(out.tau_nm, self.n_substeps)
         self._t += self.dt
@@ -464,7 +477,7 @@ class MEPaMHapticEnv(gym.Env):
 
     def _info(self, truth: Pose, felt, ideal, out, terms, reasons, n_clipped: int, diverged: bool,
               ep: float | None = None, er: float | None = None) -> dict:
-        src = self.source
+        src, pc = self.source, self.passivity
         est = src.pose()
         if ep is None:
             ep, er = float(np.linalg.norm(est.position - truth.position)), rotation_angle_rad(est.rotation, truth.rotation)
@@ -476,6 +489,8 @@ class MEPaMHapticEnv(gym.Env):
             "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
             "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self.device.device_code,
+            "passivity_damping": pc.alpha_ns_per_m if pc is not None else 0.0,
+            "passivity_energy_j": pc.energy_j if pc is not None else 0.0,
         }
         return build_info(self.info_mode, truth, est, common, terms, self.scenario.task_name,
                           self.scenario.profile_name, reasons)
