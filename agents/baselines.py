@@ -15,6 +15,10 @@
   doubled the force error (push into a 2000 N/m wall, 2 seeds, felt-vs-ideal force RMSE:
   zero residual 0.82 N, damping only 0.21 N, damping + 0.15 kg 2.25 N with exact lines;
   1.40 / 0.90 / 2.28 N with the paper noise). With the oracle source it helps slightly.
+  It stays the damping-injection baseline of the passivity controller (``HAND_WRITTEN_CONTROLLERS``,
+  ``docs/passivity_control.md``): it damps only in contact and by a fixed gain, so it leaves energy
+  created with the paper noise (11.7 mJ at the user port, ramp push, 2 seeds) where the env's
+  ``passivity_control="tdpc"`` leaves 0.09 mJ.
 """
 
 from __future__ import annotations
@@ -113,3 +117,36 @@ class DampedInertiaResidual(_Baseline):
 
 BASELINES = {"zero": ZeroResidual, "random": RandomAgent, "handwritten": DampedInertiaResidual}
 """name -> class; each takes the action space as its first argument."""
+
+HAND_WRITTEN_CONTROLLERS: dict[str, tuple[str, dict]] = {
+    "zero": ("zero", {}),
+    "handwritten": ("handwritten", {}),
+    "tdpc": ("zero", {"passivity_control": "tdpc"}),
+    "tdpc+handwritten": ("handwritten", {"passivity_control": "tdpc"}),
+}
+"""Controllers of the benchmarks: name -> (residual baseline of :data:`BASELINES`, env kwargs it needs).
+``tdpc``: the env's time-domain passivity controller (``passivity_control="tdpc"``,
+:mod:`mepam_env.control.passivity`) under the paper's controller; ``tdpc+handwritten``: the same
+under the damping-injection residual. Build the env with the kwargs, then :func:`make_controller`."""
+
+
+def controller_env_kwargs(name: str) -> dict:
+    """The env kwargs of a :data:`HAND_WRITTEN_CONTROLLERS` entry (a copy; residual action mode)."""
+    if name not in HAND_WRITTEN_CONTROLLERS:
+        raise ValueError(f"controller must be one of {tuple(HAND_WRITTEN_CONTROLLERS)}, got {name!r}")
+    return {"action_mode": "residual", **HAND_WRITTEN_CONTROLLERS[name][1]}
+
+
+def make_controller(name: str, env):
+    """The residual agent of a :data:`HAND_WRITTEN_CONTROLLERS` entry for ``env`` (built with
+    :func:`controller_env_kwargs`); the hand-written residual gets the env's action scales and rate."""
+    controller_env_kwargs(name)
+    base = HAND_WRITTEN_CONTROLLERS[name][0]
+    if base == "handwritten":
+        u = env.unwrapped
+        if u.action_mode != "residual":
+            raise ValueError("the hand-written residual needs action_mode='residual'")
+        s = u.action_scale
+        return DampedInertiaResidual(env.action_space, residual_force_n=float(s[0]), residual_moment_nm=float(s[3]),
+                                     control_dt_s=u.dt)
+    return BASELINES[base](env.action_space)

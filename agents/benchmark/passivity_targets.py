@@ -40,7 +40,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
-from agents.baselines import DampedInertiaResidual, ZeroResidual  # noqa: E402
+from agents.baselines import HAND_WRITTEN_CONTROLLERS, controller_env_kwargs, make_controller  # noqa: E402
 from mepam_env.env import MEPaMHapticEnv  # noqa: E402
 from mepam_env.haptics import HOME_CENTROID_M, PlaneWall  # noqa: E402
 
@@ -76,13 +76,8 @@ PASSIVITY_GROUPS = {"paper": ("vision paper", "predicted paper", "fused paper", 
 """The passivity target's three vision sources and the rows that realise each."""
 IMAGE_SOURCES = ("vision_image", "predicted image", "compl. image")
 
-CONTROLLERS: dict[str, dict] = {
-    "zero": {},
-    "handwritten": {},
-    "tdpc": {"passivity_control": "tdpc"},
-    "tdpc+handwritten": {"passivity_control": "tdpc"},
-}
-"""Controller label -> extra env kwargs (the residual agent is chosen by the label's last part)."""
+CONTROLLERS = tuple(HAND_WRITTEN_CONTROLLERS)
+"""Controller labels (:data:`agents.baselines.HAND_WRITTEN_CONTROLLERS`: residual agent + env kwargs)."""
 
 QUICK = dict(sources=("oracle", "encoder", "vision none", "vision paper", "vision gauss 0.3", "predicted none",
                       "predicted paper", "compl. paper"), controllers=("zero", "tdpc"), seeds=2)
@@ -94,25 +89,16 @@ def make_wall() -> PlaneWall:
     return PlaneWall(point_m=(c[0], c[1], c[2] - 0.003))
 
 
-def _agent(controller: str, env):
-    u = env.unwrapped
-    if controller.endswith("handwritten"):
-        s = u.action_scale
-        return DampedInertiaResidual(env.action_space, residual_force_n=float(s[0]), residual_moment_nm=float(s[3]),
-                                     control_dt_s=u.dt)
-    return ZeroResidual(env.action_space)
-
-
 def _env(source: str, controller: str, device_errors: str, task, profile, episode_s: float) -> MEPaMHapticEnv:
     return MEPaMHapticEnv(task=task, profile=profile, episode_length_s=episode_s, reset_noise_m=0.002,
                           reset_noise_rad=0.02, device_errors=device_errors, **SOURCES[source],
-                          **CONTROLLERS[controller])
+                          **controller_env_kwargs(controller))
 
 
 def run_push(source: str, controller: str, device_errors: str, seed: int, episode_s: float) -> dict:
     """One ramp push into the wall -> squared-error sums, energy created (J), steps, CPU time."""
     env = _env(source, controller, device_errors, make_wall(), "ramp", episode_s)
-    agent = _agent(controller, env)
+    agent = make_controller(controller, env)
     u = env.unwrapped
     obs, info = env.reset(seed=seed)
     felt_prev = info["wrench_felt"]
@@ -242,7 +228,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         f"{QUICK['controllers']}, {QUICK['seeds']} seeds")
     parser.add_argument("--sources", nargs="+", choices=list(SOURCES), default=None, metavar="SOURCE",
                         help=f"rows (default all: {', '.join(SOURCES)})")
-    parser.add_argument("--controllers", nargs="+", choices=list(CONTROLLERS), default=None)
+    parser.add_argument("--controllers", nargs="+", choices=CONTROLLERS, default=None)
     parser.add_argument("--devices", nargs="+", choices=("none", "typical"), default=["none", "typical"])
     parser.add_argument("--seeds", type=int, default=None, help="seeds per cell (default 3, --quick 2; images 2)")
     parser.add_argument("--episode-s", type=float, default=1.5)

@@ -161,7 +161,9 @@ class MEPaMHapticEnv(gym.Env):
       90 deg in the image: 640 x 480 pose error median 1.2e-4 -> 1.5e-5 m) and renders only the
       legs without multisampling (3.9x faster frames); the estimator's integrity gate (chi-square
       on the reprojected lines, assembly mode) and the extraction's geometric checks; optional
-      ``device_errors``. ``MEPaM-Haptic-v0`` stays registered with
+      ``device_errors``; optional ``passivity_control`` and the latency-aware pose sources
+      ``vision*_predicted``, ``vision*_complementary`` (the defaults change nothing).
+      ``MEPaM-Haptic-v0`` stays registered with
       ``camera=PinholeCamera(roll_rad=0.0)`` and
       ``sim_options=SimOptions(leg_camera_offsamples=4, leg_camera_scene="all")``.
     * v0: initial release. Later additions that change no result: registered with
