@@ -67,6 +67,18 @@ def test_passivity_control_argument_is_validated():
         PassivityParams(min_speed_m_s=0.0)
 
 
+def test_benchmark_controllers_select_the_passivity_controller_through_env_kwargs():
+    from agents.baselines import DampedInertiaResidual, ZeroResidual, controller_env_kwargs, make_controller
+    env = MEPaMHapticEnv(episode_length_s=0.01, **controller_env_kwargs("tdpc+handwritten"))
+    assert env.passivity is not None and isinstance(make_controller("tdpc+handwritten", env), DampedInertiaResidual)
+    env.close()
+    env = MEPaMHapticEnv(episode_length_s=0.01, **controller_env_kwargs("zero"))
+    assert env.passivity is None and isinstance(make_controller("zero", env), ZeroResidual)
+    env.close()
+    with pytest.raises(ValueError, match="controller must be one of"):
+        controller_env_kwargs("pid")
+
+
 # ---- "none" is today's step ---------------------------------------------------------------------
 
 GOLDEN = {  # (last step index, sum of torques, qpos[:6] at the end, last felt wrench): main @ 9dd66a2
