@@ -17,7 +17,7 @@
   1.40 / 0.90 / 2.28 N with the paper noise). With the oracle source it helps slightly.
   It stays the damping-injection baseline of the passivity controller (``HAND_WRITTEN_CONTROLLERS``,
   ``docs/passivity_control.md``): it damps only in contact and by a fixed gain, so it leaves energy
-  created with the paper noise (11.7 mJ at the user port, ramp push, 2 seeds) where the env's
+  created with the paper noise (11.7 mJ at the user port, ramp push, 3 seeds) where the env's
   ``passivity_control="tdpc"`` leaves 0.09 mJ.
 """
 

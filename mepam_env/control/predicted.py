@@ -67,14 +67,15 @@ class PredictorParams:
     Attributes:
         accel_std_m_s2: white-acceleration std of the tracked motion (m/s^2), sets the alpha-beta gains.
         angular_accel_std_rad_s2: the same for the rotation (rad/s^2).
-        bias_drift_m_s: how fast the encoder path's bias may change (m/s; the FK error's gradient,
-            ~2.5e-3 m/m on the typical device, times a hand speed of 0.05 m/s): sets the floor of the
-            complementary bias filter's per-frame gain (:func:`bias_gain`).
+        bias_drift_m_s: how fast the encoder path's bias may change (m/s): on the typical device the
+            belt compliance (~10 N/mm at the handle) under the ramp push's 3 N/s moves it by 0.3 mm/s
+            (the geometric part, ~2.5e-3 m/m times 0.05 m/s, is 50x slower); 1e-3 m/s covers faster
+            pushes. Sets the floor of the complementary bias filter's per-frame gain (:func:`bias_gain`).
     """
 
     accel_std_m_s2: float = 2.0
     angular_accel_std_rad_s2: float = 20.0
-    bias_drift_m_s: float = 1.25e-4
+    bias_drift_m_s: float = 1e-3
 
     def __post_init__(self) -> None:
         o = "PredictorParams"
