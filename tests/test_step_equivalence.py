@@ -129,6 +129,7 @@ class ReferenceEnv(MEPaMHapticEnv):
             "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
             "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self.device.device_code,
+            "passivity_damping": 0.0, "passivity_energy_j": 0.0,  # passivity_control="none"
         }
         return build_info(self.info_mode, truth, est, common, terms, self.scenario.task_name,
                           self.scenario.profile_name, reasons)

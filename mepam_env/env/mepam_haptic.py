@@ -536,10 +536,10 @@ class MEPaMHapticEnv(gym.Env):
             "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
             "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self._device_code,
-            "reward_transparency": rt, "reward_action": ra, "force_error_n": fe, "moment_error_nm": me,
-            "reward": rt + ra, "termination_code": termination_code(reasons) if reasons else 0,
             "passivity_damping": pc.alpha_ns_per_m if pc is not None else 0.0,
             "passivity_energy_j": pc.energy_j if pc is not None else 0.0,
+            "reward_transparency": rt, "reward_action": ra, "force_error_n": fe, "moment_error_nm": me,
+            "reward": rt + ra, "termination_code": termination_code(reasons) if reasons else 0,
         }
         if self.info_mode == "full":
             info["pose_true"], info["pose_estimate"] = truth, est
