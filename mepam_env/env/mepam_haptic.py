@@ -13,6 +13,7 @@ from gymnasium import spaces
 
 from .. import validation as _v
 from ..control import POSE_SOURCES, GravityModel, HapticController, make_pose_source
+from ..control.passivity import PassivityController, as_passivity_params
 from ..haptics.virtual_env import compile_virtual_env
 from ..kinematics import _kernels as KK
 from ..kinematics.home import home_centroid, home_pose
@@ -137,7 +138,7 @@ class MEPaMHapticEnv(gym.Env):
     |---|---|---|
     | ``obs_mode`` | ``"plucker"`` | ``"plucker"``, ``"image"``, ``"state"`` |
     | ``action_mode`` | ``"residual"`` | ``"residual"``, ``"wrench"``, ``"torque"`` |
-    | ``pose_source`` | ``"vision"`` | ``"vision"``, ``"vision_image"``, ``"vision_filtered"``, ``"vision_fused"``, ``"encoder"``, ``"oracle"`` (:mod:`mepam_env.control.sources`) |
+    | ``pose_source`` | ``"vision"`` | ``"vision"``, ``"vision_image"``, ``"vision_filtered"``, ``"vision_fused"``, ``"encoder"``, ``"oracle"`` (:mod:`mepam_env.control.sources`); latency-aware: ``"vision_predicted"``, ``"vision_image_predicted"`` (camera only), ``"vision_complementary"``, ``"vision_image_complementary"`` (encoders + vision, bias removed; :mod:`mepam_env.control.predicted`) |
     | ``noise`` | ``"paper"`` | noise model of ``vision``: ``"none"``, ``"paper"``, ``("gaussian", sigma_px)`` |
     | ``task`` | ``"wall"`` | virtual environment: name, ``VirtualEnv`` or a sequence (one per episode) |
     | ``profile`` | training mix | user profile: name, ``Profile`` or a sequence (one per episode) |
@@ -162,6 +163,7 @@ class MEPaMHapticEnv(gym.Env):
     | ``info_mode`` | ``"full"`` | ``"full"`` (Pose objects and strings) or ``"scalars"`` (numbers and arrays only) |
     | ``params``, ``camera``, ``hand`` | paper | device, camera (v1: rolled 7.5 deg about its optical axis) and hand parameters |
     | ``sim_options`` | ``SimOptions()`` | numerical and rendering settings of the simulation (v1: the leg camera draws only the legs, without multisampling) |
+    | ``passivity_control`` | ``"none"`` | ``"tdpc"``: time-domain passivity observer + controller (Hannaford and Ryu) adds the variable damping that dissipates any energy the rendering created at the motors; a ``PassivityParams`` for other bounds (:mod:`mepam_env.control.passivity`; ``info["passivity_damping"]``, ``info["passivity_energy_j"]``) |
     | ``device_errors`` | ``"none"`` | the simulated device is not the nominal model: ``"typical"``, ``"worn"``, a ``DeviceErrors`` (new device per episode, from the env's seed) or a ``TrueDevice``; the controller and estimators keep the nominal model (``env.device_hook``) |
     | ``resample_device`` | True | False: keep the first episode's device |
 
@@ -171,7 +173,9 @@ class MEPaMHapticEnv(gym.Env):
       90 deg in the image: 640 x 480 pose error median 1.2e-4 -> 1.5e-5 m) and renders only the
       legs without multisampling (3.9x faster frames); the estimator's integrity gate (chi-square
       on the reprojected lines, assembly mode) and the extraction's geometric checks; optional
-      ``device_errors``. ``MEPaM-Haptic-v0`` stays registered with
+      ``device_errors``; optional ``passivity_control`` and the latency-aware pose sources
+      ``vision*_predicted``, ``vision*_complementary`` (the defaults change nothing).
+      ``MEPaM-Haptic-v0`` stays registered with
       ``camera=PinholeCamera(roll_rad=0.0)`` and
       ``sim_options=SimOptions(leg_camera_offsamples=4, leg_camera_scene="all")``.
     * v0: initial release. Later additions that change no result: registered with
@@ -223,6 +227,7 @@ class MEPaMHapticEnv(gym.Env):
         sim_options: SimOptions | None = None,
         device_errors: Any = "none",
         resample_device: bool = True,
+        passivity_control: Any = "none",
     ) -> None:
         self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         check_arguments(self._kwargs)
@@ -254,6 +259,8 @@ class MEPaMHapticEnv(gym.Env):
                                        noise, extraction_size)
         self.controller = HapticController(self.params,
                                            GravityModel.from_physics(self.physics) if gravity_compensation else None)
+        pc_params = as_passivity_params(passivity_control)
+        self.passivity = PassivityController(pc_params) if pc_params is not None else None
         self.scenario = Scenario(task, profile, self.params, self.dt)
         self._image_camera = self.camera.scaled(*self.image_size)
         self._image_period = 1.0 / camera_hz
@@ -357,6 +364,8 @@ class MEPaMHapticEnv(gym.Env):
         self._task_id = name_code(self.scenario.task_name, TASK_CODES)
         self._profile_id = name_code(self.scenario.profile_name, PROFILE_CODES)
         self.source.reset(start, q0, 0.0, np.random.default_rng(rng.integers(2**63)), self.sim)
+        if self.passivity is not None:
+            self.passivity.reset(self.device.read(q0))
         self.scenario.apply(0.0, self.sim)
         mujoco.mj_forward(self.sim.model, self.sim.data)
         self._capture_image(force=True)
@@ -411,10 +420,18 @@ class MEPaMHapticEnv(gym.Env):
             fd[:] = self._venv.wrench(ctrl.centroid_hat, twist[:3], src.rotation, twist[3:])
         command_wrench(kinds, prm, composite, compiled, ctrl.centroid_hat, twist, src.rotation, a,
                        self._action_scale, self._mode_code, self._gate, fd, wc, scaled)
+        pc = self.passivity
+        if pc is not None:  # book the booked period's energy, damp what the rendering created
+            if self._mode_code == TORQUE:
+                wc[:] = 0.0  # torque mode: the commanded wrench is the PC's alone
+            pc.observe(q, qd)
+            pc.damp(wc, twist, self.dt)
         if self._mode_code != TORQUE:
             out = ctrl.torques(q, b_hat, wc)
         else:
-            out = ctrl.torques(q, b_hat, None, scaled, gravity=False)
+            out = ctrl.torques(q, b_hat, wc if pc is not None else None, scaled, gravity=False)
+        if pc is not None:
+            pc.record(q, out.tau_nm, ctrl.gravity if self._mode_code != TORQUE else None)
         self.scenario.apply(self._t, self.sim)
         self.sim.step_clipped(out.tau_nm, self.n_substeps)
         self._t += self.dt
@@ -509,7 +526,7 @@ class MEPaMHapticEnv(gym.Env):
               er: float) -> dict:
         """The info dict (:mod:`mepam_env.env.info`): ``terms`` the 4 reward terms of
         :func:`~mepam_env.env.rewards.reward_terms` (None at reset, with ``out``)."""
-        src = self.source
+        src, pc = self.source, self.passivity
         rt, ra, fe, me = terms if terms is not None else _ZERO_TERMS
         info = {
             "estimation_error_m": ep, "estimation_error_rad": er, "estimate_ok": bool(src.ok),
@@ -519,6 +536,8 @@ class MEPaMHapticEnv(gym.Env):
             "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
             "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self._device_code,
+            "passivity_damping": pc.alpha_ns_per_m if pc is not None else 0.0,
+            "passivity_energy_j": pc.energy_j if pc is not None else 0.0,
             "reward_transparency": rt, "reward_action": ra, "force_error_n": fe, "moment_error_nm": me,
             "reward": rt + ra, "termination_code": termination_code(reasons) if reasons else 0,
         }
