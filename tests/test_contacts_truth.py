@@ -1,0 +1,59 @@
+"""Contact environments against the definitions of haptics/contacts.py's docstring, by hand.
+
+The avatar is a point: every contact's moment is zero. A box cavity exceeded on several faces
+pushes back with one unilateral spring-damper per face, ``sum_j max(0, K d_j - b v.n_j) n_j``
+with ``d_j = |l_j| - h_j`` and ``n_j`` the inward face normal; an obstacle pushes out through
+its face of least penetration. Values are sums of a few O(1-10 N) products: 1e-12 N.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mepam_env.haptics import Box, PlaneWall, Sphere
+
+
+def cavity_by_hand(p, v, h, k, b):
+    f = np.zeros(3)
+    for j in range(3):
+        d = abs(p[j]) - h[j]
+        if d > 0.0:
+            n = np.zeros(3)
+            n[j] = -np.sign(p[j])
+            f += max(0.0, k * d - b * (v @ n)) * n
+    return f
+
+
+def test_box_cavity_corner_sums_one_spring_damper_per_face_and_has_no_moment():
+    h, k, b = np.array([0.03, 0.02, 0.01]), 1000.0, 5.0
+    cav = Box(center_m=(0.0, 0.0, 0.0), half_extents_m=tuple(h), stiffness_n_per_m=k, damping_ns_per_m=b,
+              inside=True)
+    rng = np.random.default_rng(81)
+    n_multi = 0
+    for _ in range(200):
+        p = rng.uniform(-0.045, 0.045, 3)
+        v = rng.normal(scale=2.0, size=3)
+        w = cav.wrench(p, v, None, None)
+        np.testing.assert_allclose(w[:3], cavity_by_hand(p, v, h, k, b), rtol=0, atol=1e-12)
+        assert np.all(w[3:] == 0.0), w
+        n_multi += int(np.sum(np.abs(p) > h) >= 2)
+    assert n_multi >= 50  # corners and edges are exercised, not only single faces
+    # a corner state whose per-face forces are all active (pushed back on x, y and z)
+    p, v = np.array([0.04, -0.03, 0.02]), np.zeros(3)
+    np.testing.assert_allclose(cav.wrench(p, v, None, None), [-10.0, 10.0, -10.0, 0.0, 0.0, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("env", [PlaneWall(), Sphere(), Box(), Box(inside=True, half_extents_m=(0.01, 0.01, 0.01)),
+                                 Sphere(inside=True, radius_m=0.01)], ids=["wall", "sphere", "box", "cavity",
+                                                                          "sphere_cavity"])
+def test_contact_moments_are_zero_for_a_point_avatar(env):
+    rng = np.random.default_rng(82)
+    c = np.asarray(getattr(env, "center_m", (0.0, 0.0, 0.17)), dtype=float)  # states around the contact
+    n_contact = 0
+    for _ in range(200):
+        p = c + rng.uniform(-0.04, 0.04, 3)
+        w = env.wrench(p, rng.normal(size=3), None, rng.normal(size=3))
+        assert np.all(w[3:] == 0.0), w
+        n_contact += int(np.any(w[:3] != 0.0))
+    assert n_contact >= 10

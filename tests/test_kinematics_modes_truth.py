@@ -1,0 +1,261 @@
+"""Assembly modes, mode selection, condition numbers and result types against independent references.
+
+* Assembly modes: a brute-force forward kinematics written here from DESIGN.md sections 2-3
+  (``B_i = A_i + l_i y_i``, ``|B_i - B_j| = d3``): for each ``l_1`` on a fine grid, ``l_2`` and ``l_3``
+  are the two roots of ``|B_1 - A_j - l_j y_j|^2 = d3^2`` each, and the modes are the roots of
+  ``|B_2 - B_3|^2 - d3^2`` on the four branches (sign change, then Brent). No quartic, no kernel.
+* Mode selection ("nearest ``near``"): every mode of a point set, given as ``near``, must come back.
+* J_S against central differences of the leg points computed by hand (with non-unit belt ratios);
+  cond(J_S), cond(J_P) of the kernel against ``numpy.linalg.cond`` of those matrices, J_P built as
+  ``J_S J^-1`` from finite differences of the forward kinematics.
+* Degenerate point sets (no projected triangle; an edge of exactly length d3 vertically) give no
+  mode, never NaN or an exception; results are immutable.
+
+Tolerances: Brent to 1e-15 m on a residual whose slope is O(0.1 m), i.e. vertices to ~1e-12 m away
+from a fold of two modes (the poses here are >= 5 mm from one): 1e-9 m. Central differences at
+h = 1e-6 rad: truncation h^2/6 |A'''| <= 0.3e-12 * 0.3 m and rounding 1e-16 m / 1e-6 -> 1e-10 m/rad:
+1e-8 m/rad. cond from FD matrices: relative error ~ cond * 1e-8 / |J| with cond <= ~100: 1e-5.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+from scipy.spatial.transform import Rotation
+
+from mepam_env.control.pose_filter import EncoderMeasurement
+from mepam_env.kinematics import (NoAssemblyModeError, assembly_modes, forward_kinematics, home_centroid,
+                                  home_pose, home_vertices, inverse_kinematics, jacobian_matrices, leg_points,
+                                  sample_workspace_poses)
+from mepam_env.kinematics import _kernels as KK
+from mepam_env.params import MEPaMParams
+from mepam_env.pose import Pose
+
+P = MEPaMParams()
+RATIOS = MEPaMParams(belt_ratio_a=2.0, belt_ratio_b=-1.5, pivot_x_m=0.01)
+
+
+def y_axis(i: int) -> np.ndarray:
+    al = 2.0 * math.pi * i / 3.0
+    return -np.array([math.cos(al), math.sin(al), 0.0])
+
+
+def brute_force_modes(a: np.ndarray, p: MEPaMParams, n_grid: int = 2001) -> list[np.ndarray]:
+    """Vertices (3, 3) of every platform with l_i in [0, L], by a scan in l_1 (module docstring)."""
+    d3, length = p.platform_side_m, p.link_length_m
+    y = [y_axis(i) for i in range(3)]
+
+    def branch(l1, s2, s3):
+        b1 = a[0] + l1 * y[0]
+        out = []
+        for j, s in ((1, s2), (2, s3)):
+            r = b1 - a[j]
+            c = r @ y[j]
+            disc = c * c - (r @ r - d3 * d3)
+            if disc < 0.0:
+                return None
+            out.append(a[j] + (c + s * math.sqrt(disc)) * y[j])
+        return b1, out[0], out[1]
+
+    def resid(l1, s2, s3):
+        v = branch(l1, s2, s3)
+        return np.nan if v is None else float((v[1] - v[2]) @ (v[1] - v[2]) - d3 * d3)
+
+    grid = np.linspace(-1e-6, length + 1e-6, n_grid)
+    found = []
+    for s2 in (1.0, -1.0):
+        for s3 in (1.0, -1.0):
+            r = np.array([resid(x, s2, s3) for x in grid])
+            for k in range(n_grid - 1):
+                if np.isfinite(r[k]) and np.isfinite(r[k + 1]) and r[k] * r[k + 1] < 0.0:
+                    l1 = brentq(resid, grid[k], grid[k + 1], args=(s2, s3), xtol=1e-15, rtol=1e-15)
+                    b = np.array(branch(l1, s2, s3))
+                    ls = [(b[i] - a[i]) @ y[i] for i in range(3)]
+                    if all(-1e-9 <= x <= length + 1e-9 for x in ls):
+                        found.append(b)
+    return found
+
+
+Q_FOUR = np.array([2.6584884, -0.36535909, -2.76275586, 0.37541601, -0.13744318, -2.92446663])
+"""Angles (found by a random search) with 4 modes: 2 with k up, 2 mirrored (k down)."""
+Q_ONE = np.array([-0.55925432, 1.59862806, -0.75924185, 1.27809676, -3.13666701, 2.44071453])
+"""Angles with a single (mirrored) mode."""
+N_MODES = [2, 4, 1, 2, 2, 2, 2]
+
+
+def point_sets():
+    out = [leg_points(inverse_kinematics(home_pose(P), P), P), leg_points(Q_FOUR, P), leg_points(Q_ONE, P)]
+    for pose in sample_workspace_poses(np.random.default_rng(61), 4, P):
+        out.append(leg_points(inverse_kinematics(pose, P), P))
+    return out
+
+
+@pytest.mark.parametrize("k", range(len(N_MODES)))
+def test_assembly_modes_are_exactly_the_brute_force_platforms(k):
+    a = point_sets()[k]
+    ref = brute_force_modes(a, P)
+    modes = assembly_modes(a, P)
+    assert len(modes) == len(ref) == N_MODES[k], (len(modes), len(ref))
+    for b in ref:  # each reference platform is one mode, and no mode twice
+        d = np.abs(modes.vertices - b).max(axis=(1, 2))
+        assert np.sum(d < 1e-9) == 1, d
+    # k . z0 of each mode by hand (Q_FOUR and Q_ONE have mirrored modes, k down)
+    for b, kz in zip(modes.vertices, modes.normal_z):
+        n = np.cross(b[1] - b[0], b[2] - b[0])
+        assert kz == pytest.approx(n[2] / np.linalg.norm(n), abs=1e-12)
+    if k == 1:
+        assert sorted(np.sign(modes.normal_z)) == [-1.0, -1.0, 1.0, 1.0]
+
+
+def test_nearest_mode_selection_returns_each_mode_given_as_near():
+    """The kernels' "mode nearest near" (encoders, vision, pose filter): each of the 4 modes of
+    Q_FOUR (k up or mirrored) and the single mode of Q_ONE, passed as ``near`` (slightly perturbed),
+    is the one returned."""
+    em = EncoderMeasurement(P)
+    rng = np.random.default_rng(62)
+    for q, n in ((Q_FOUR, 4), (Q_ONE, 1)):
+        modes = assembly_modes(leg_points(q, P), P)
+        assert len(modes) == n
+        for b in modes.vertices:
+            near = b + rng.normal(scale=1e-4, size=(3, 3))
+            status = em.measure(q, near)  # SINGULAR is possible; the pose is written first
+            assert status != KK.NO_SOLUTION
+            np.testing.assert_allclose(em.vertices, b, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [63, 64])
+def test_forward_kinematics_without_near_is_the_working_mode_round_trip(seed):
+    poses = [home_pose(P)] + sample_workspace_poses(np.random.default_rng(seed), 4, P)
+    for pose in poses:
+        got = forward_kinematics(inverse_kinematics(pose, P), P)
+        np.testing.assert_allclose(got.vertices(P), pose.vertices(P), atol=1e-12)
+        # and jacobian_matrices without a pose uses that same (working) mode
+        jm = jacobian_matrices(inverse_kinematics(pose, P), None, P)
+        ref = jacobian_matrices(inverse_kinematics(pose, P), pose, P)
+        np.testing.assert_allclose(jm.J_P, ref.J_P, atol=1e-12)
+
+
+def a_by_hand(q, p):
+    out = np.empty((3, 3))
+    for i in range(3):
+        al = 2 * math.pi * i / 3
+        n = np.array([math.cos(al), math.sin(al), 0.0])
+        x, z = np.cross([0.0, 0.0, 1.0], n), np.array([0.0, 0.0, 1.0])
+        ta, tb = q[2 * i] / p.belt_ratio_a, q[2 * i + 1] / p.belt_ratio_b
+        u = p.pivot_x_m + p.arm_a_length_m * math.cos(ta) + p.arm_b_length_m * math.cos(tb)
+        w = p.pivot_z_m + p.arm_a_length_m * math.sin(ta) + p.arm_b_length_m * math.sin(tb)
+        out[i] = p.base_radius_m * n + u * x + w * z
+    return out
+
+
+def js_by_fd(q, p, h=1e-6):
+    """Rows 2i, 2i+1: x_i . dA_i/dq and z_i . dA_i/dq (the constraint rows of eq. 1), central FD."""
+    js = np.zeros((6, 6))
+    for c in range(6):
+        e = np.zeros(6)
+        e[c] = h
+        da = (a_by_hand(q + e, p) - a_by_hand(q - e, p)) / (2 * h)
+        for i in range(3):
+            al = 2 * math.pi * i / 3
+            js[2 * i, c] = np.array([-math.sin(al), math.cos(al), 0.0]) @ da[i]
+            js[2 * i + 1, c] = da[i][2]
+    return js
+
+
+def j_by_fd(q, pose, p, h=1e-6):
+    """Twist (v of B_1, omega) per joint rate by central FD of the forward kinematics."""
+    j = np.zeros((6, 6))
+    for c in range(6):
+        e = np.zeros(6)
+        e[c] = h
+        pp, pm = forward_kinematics(q + e, p, near=pose), forward_kinematics(q - e, p, near=pose)
+        j[:3, c] = (np.asarray(pp.position) - np.asarray(pm.position)) / (2 * h)
+        j[3:, c] = Rotation.from_matrix(np.asarray(pp.rotation) @ np.asarray(pm.rotation).T).as_rotvec() / (2 * h)
+    return j
+
+
+@pytest.mark.parametrize("params", [P, RATIOS], ids=["nominal", "ratios"])
+def test_serial_jacobian_and_condition_numbers_against_finite_differences(params):
+    poses = [home_pose(params)] + sample_workspace_poses(np.random.default_rng(65), 3, params)
+    for pose in poses:
+        q = inverse_kinematics(pose, params)
+        js_ref = js_by_fd(q, params)
+        jm = jacobian_matrices(q, pose, params)
+        np.testing.assert_allclose(jm.J_S, js_ref, rtol=0, atol=1e-8)
+        j_ref = j_by_fd(q, pose, params)
+        np.testing.assert_allclose(jm.J, j_ref, rtol=0, atol=1e-6)  # FD of FK: ~1e-8 per 1e-1 scale
+        jp_ref = js_ref @ np.linalg.inv(j_ref)  # J_S = J_P J
+        cs, cp = KK.condition_numbers(q, pose.vertices(params), params.geometry_vector())
+        assert cs == pytest.approx(np.linalg.cond(js_ref), rel=1e-5)
+        assert cp == pytest.approx(np.linalg.cond(jp_ref), rel=1e-4)
+        assert jm.cond_serial == pytest.approx(cs, rel=1e-12) and jm.cond_parallel == pytest.approx(cp, rel=1e-12)
+
+
+def test_serial_singularity_has_infinite_kernel_condition():
+    """Leg 1 fully extended (theta_B = theta_A): J_S's block is rank 1, cond = inf or huge."""
+    pose = home_pose(P)
+    q = inverse_kinematics(pose, P)
+    q[1] = q[0]
+    cs, cp = KK.condition_numbers(q, pose.vertices(P), P.geometry_vector())
+    assert not cs < 1e12 and math.isfinite(cp) and cp < 1e3
+
+
+def _points_with_heights(z):
+    a = leg_points(inverse_kinematics(home_pose(P), P), P).copy()
+    a[:, 2] = z
+    return a
+
+
+@pytest.mark.parametrize("z", [(0.2, 0.2, 0.11), (0.1, 0.0, 0.05), (0.2, 0.31, 0.2), (0.2, 0.2, 0.2 - 0.1 * 0.999)],
+                         ids=["no_triangle", "edge12_vertical", "edge12_too_steep", "near_vertical_edge13"])
+def test_degenerate_heights_give_no_mode_and_no_nan(z):
+    """Heights A_iz whose differences leave no real projected triangle: with dz12 = dz23 = 0 and
+    dz13 = 0.09 m, h12 = 0.1 but h13 = h23 = 0.044 < h12 / 2 (triangle inequality broken); an edge
+    exactly d3 = 0.1 m tall (0.1 - 0.0 in binary) has h12 = 0 (with dz13 = -dz23 exactly, the law of
+    cosines there is 0 / 0); a taller one none.
+    The result is a (possibly empty) list of finite modes, never an exception or NaN."""
+    a = _points_with_heights(z)
+    modes = assembly_modes(a, P)
+    assert np.all(np.isfinite(modes.vertices)) and np.all(np.isfinite(modes.normal_z))
+    if z[2] == 0.11:
+        assert len(modes) == 0
+
+
+def test_forward_kinematics_raises_for_q_whose_heights_admit_no_triangle():
+    """q with A_1z = A_2z and A_3z 0.09 m lower (as above): NoAssemblyModeError, not NaN."""
+    p = P
+    q = inverse_kinematics(home_pose(p), p)
+    a0 = leg_points(q, p)
+    # lower leg 3's arm-B end by 0.09 m: move theta_B of leg 3 by the needed amount
+    ta, tb = q[4] / p.belt_ratio_a, q[5] / p.belt_ratio_b
+    zt = a0[2, 2] - 0.09 - p.pivot_z_m - p.arm_a_length_m * math.sin(ta)
+    tb2 = math.pi - math.asin(zt / p.arm_b_length_m) if math.cos(tb) < 0 else math.asin(zt / p.arm_b_length_m)
+    q2 = q.copy()
+    q2[5] = tb2 * p.belt_ratio_b
+    a2 = leg_points(q2, p)
+    assert a2[2, 2] == pytest.approx(a0[2, 2] - 0.09, abs=1e-12) and a2[0, 2] == pytest.approx(a2[1, 2], abs=1e-12)
+    with pytest.raises(NoAssemblyModeError):
+        forward_kinematics(q2, p)
+    assert len(assembly_modes(a2, p)) == 0
+
+
+def test_results_are_immutable_and_compare_by_identity():
+    """AssemblyModes and JacobianMatrices are frozen (eq=False: array fields have no truth value, so
+    equality is identity and the objects stay hashable); the cached home arrays are read-only."""
+    q = inverse_kinematics(home_pose(P), P)
+    modes = assembly_modes(leg_points(q, P), P)
+    jm = jacobian_matrices(q, home_pose(P), P)
+    for obj, field in ((modes, "vertices"), (jm, "J")):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(obj, field, None)
+        assert obj == obj and hash(obj) == hash(obj)
+    jm2 = jacobian_matrices(q, home_pose(P), P)
+    assert (jm == jm2) is False and len({jm, jm2}) == 2
+    for arr in (home_vertices(P), home_centroid(P)):
+        with pytest.raises(ValueError):
+            arr[0] = 1.0
+    assert isinstance(home_pose(P), Pose)
