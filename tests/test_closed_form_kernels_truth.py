@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from mepam_env.vision.closed_form import _kernels as CFK
 
@@ -76,3 +77,20 @@ def test_line_to_normal_is_k_transpose_times_the_line():
         np.testing.assert_allclose(out, unit(kmat.T @ line), atol=1e-14)
     assert not CFK.line_to_normal(np.array([0.0, 0.0, 1.0]), kmat, out)  # the line at infinity
     assert not CFK.line_to_normal(np.array([1.0, np.nan, 1.0]), kmat, out)
+
+
+def test_gate_threshold_is_the_chi_square_quantile_and_line_sigma_follows_its_docstring():
+    """``chi2_threshold(dof)`` is the ``1 - GATE_ALPHA`` quantile, GATE_ALPHA = 1e-4 (documented false-
+    alarm rate), against scipy; bisection over 200 halvings of [0, 10 dof + 200]: exact to ~1e-13.
+    ``line_sigma_for_noise``: 0.5 px for "none" / "paper" (the paper model's offset bound), and
+    ``max(0.5, s / 2)`` for gaussian point noise of std s (its docstring)."""
+    from scipy.stats import chi2
+
+    from mepam_env.vision.closed_form import chi2_threshold, line_sigma_for_noise
+
+    for dof in (2, 6, 8, 12, 18):
+        assert chi2_threshold(dof) == pytest.approx(chi2.isf(1e-4, dof), rel=1e-9)
+        assert chi2_threshold(dof, 0.01) == pytest.approx(chi2.isf(0.01, dof), rel=1e-9)
+    assert line_sigma_for_noise("none") == 0.5 and line_sigma_for_noise("paper") == 0.5
+    assert line_sigma_for_noise(("gaussian", 3.0)) == pytest.approx(1.5, abs=1e-15)
+    assert line_sigma_for_noise(("gaussian", 0.4)) == 0.5

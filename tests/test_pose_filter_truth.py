@@ -132,11 +132,11 @@ def test_update_is_the_textbook_kalman_update():
     for gate, accepted in ((m2 * (1 + 1e-9), True), (m2 * (1 - 1e-9), False)):
         g = PoseFilter(gate_chi2=gate)
         g.reset(HOME, twist=np.concatenate([V0, W0]), covariance=p0)
-        assert g.update(Pose(zp, zr), rm) is accepted and g.last_accepted is accepted
+        assert bool(g.update(Pose(zp, zr), rm)) is accepted and bool(g.last_accepted) is accepted
         if not accepted:
             assert np.array_equal(g.covariance, 0.5 * (p0 + p0.T)) or np.array_equal(g.covariance, p0)
             g.reset(HOME)  # a new track: nothing rejected yet
-            assert g.last_accepted is True
+            assert bool(g.last_accepted) is True
 
 
 def matrix_with_cond(rng, n, cond):
@@ -170,9 +170,9 @@ def test_condition_below_decides_as_numpy_cond():
     b = np.eye(6)[[1, 2, 0, 4, 5, 3]] * np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
     b = b[[1, 0, 2, 3, 4, 5]]
     assert _condition_below(b, limit) == (np.linalg.cond(b) < limit)
-    assert _condition_below(b, 5.9) is False and _condition_below(b, 6.1) is True  # cond = 6 exactly
-    assert _condition_below(np.zeros((6, 6)), limit) is False
-    assert _condition_below(np.diag([1.0, 1.0, 1.0, 1.0, 1.0, 0.0]), limit) is False
+    assert not _condition_below(b, 5.9) and _condition_below(b, 6.1)  # cond = 6 exactly
+    assert not _condition_below(np.zeros((6, 6)), limit)
+    assert not _condition_below(np.diag([1.0, 1.0, 1.0, 1.0, 1.0, 0.0]), limit)
 
 
 def test_serial_condition_of_block_diagonal_matrices_is_numpy_cond():
