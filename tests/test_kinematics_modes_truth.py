@@ -84,11 +84,15 @@ Q_FOUR = np.array([2.6584884, -0.36535909, -2.76275586, 0.37541601, -0.13744318,
 """Angles (found by a random search) with 4 modes: 2 with k up, 2 mirrored (k down)."""
 Q_ONE = np.array([-0.55925432, 1.59862806, -0.75924185, 1.27809676, -3.13666701, 2.44071453])
 """Angles with a single (mirrored) mode."""
-N_MODES = [2, 4, 1, 2, 2, 2, 2]
+Q_FOLD = np.array([-0.1978884238, 2.7835062555, 0.3309472226, 3.5911094822, -0.3956805033, 1.8001384707])
+"""Angles 1e-4 rad (along a random direction) from a fold where the two k-up modes merge (a parallel
+singularity): the modes are 5 mm apart in l_1 and the factor's discriminant is only ~0.17 m^-2."""
+N_MODES = [2, 4, 1, 2, 2, 2, 2, 2]
 
 
 def point_sets():
-    out = [leg_points(inverse_kinematics(home_pose(P), P), P), leg_points(Q_FOUR, P), leg_points(Q_ONE, P)]
+    out = [leg_points(inverse_kinematics(home_pose(P), P), P), leg_points(Q_FOUR, P), leg_points(Q_ONE, P),
+           leg_points(Q_FOLD, P)]
     for pose in sample_workspace_poses(np.random.default_rng(61), 4, P):
         out.append(leg_points(inverse_kinematics(pose, P), P))
     return out
