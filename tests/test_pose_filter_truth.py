@@ -171,6 +171,12 @@ def test_condition_below_decides_as_numpy_cond():
     b = b[[1, 0, 2, 3, 4, 5]]
     assert _condition_below(b, limit) == (np.linalg.cond(b) < limit)
     assert not _condition_below(b, 5.9) and _condition_below(b, 6.1)  # cond = 6 exactly
+    # cond is scale invariant: tiny and huge matrices (J_P in other units) decide the same
+    for c in (0.3 * limit, 0.9 * limit, 1.1 * limit, 3.0 * limit):
+        a = matrix_with_cond(rng, 6, c)
+        ref = np.linalg.cond(a) < limit
+        for scale in (1e-6, 1e-3, 1e3, 1e6):
+            assert _condition_below(scale * a, limit) == ref, (c, scale)
     assert not _condition_below(np.zeros((6, 6)), limit)
     assert not _condition_below(np.diag([1.0, 1.0, 1.0, 1.0, 1.0, 0.0]), limit)
 

@@ -207,3 +207,15 @@ def test_terms_property_any_vectors():
         assert t["reward"] <= 0.0
 
     check()
+
+
+def test_default_transparency_term_is_the_squared_error_in_units_of_the_scales():
+    """The env docstring: with the defaults the transparency term is the squared force error in units
+    of ``force_scale_n`` (1 N), plus the squared moment error in units of ``moment_scale_nm``
+    (0.05 N m): a 1 N force error alone gives -1, a 0.05 N m moment error alone -1."""
+    rc = RewardConfig()
+    ideal = np.zeros(6)
+    for err, expected in (([1.0, 0, 0, 0, 0, 0], -1.0), ([0, 0.6, 0.8, 0, 0, 0], -1.0),
+                          ([0, 0, 0, 0, 0.05, 0], -1.0), ([2.0, 0, 0, 0, 0, 0.1], -8.0)):
+        t = rc.terms(np.array(err, dtype=float), ideal, np.zeros(6))
+        assert t["reward_transparency"] == pytest.approx(expected, rel=1e-12)
