@@ -8,10 +8,14 @@ its face of least penetration. Values are sums of a few O(1-10 N) products: 1e-1
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
-from mepam_env.haptics import Box, PlaneWall, Sphere
+from scipy.spatial.transform import Rotation
+
+from mepam_env.haptics import Box, PlaneWall, Sphere, Spring
 
 
 def cavity_by_hand(p, v, h, k, b):
@@ -57,3 +61,17 @@ def test_contact_moments_are_zero_for_a_point_avatar(env):
         assert np.all(w[3:] == 0.0), w
         n_contact += int(np.any(w[:3] != 0.0))
     assert n_contact >= 10
+
+
+def test_spring_rotation_error_is_theta_u_down_to_tiny_and_up_to_pi_angles():
+    """``rotation_error(R)`` is the rotation vector theta u of ``R R_a^T`` (Spring docstring), scipy as the
+    reference. The matrix entries carry ~1e-16 absolute rounding, so theta u is known to
+    ~1e-16 / theta relative: rel 1e-2 at theta = 1e-13 rad, 1e-9 from 1e-6 rad up."""
+    sp = Spring(anchor_rotation=tuple(map(tuple, np.eye(3).tolist())))
+    rng = np.random.default_rng(83)
+    for theta, rel in ((1e-13, 1e-2), (3e-12, 1e-3), (1e-6, 1e-9), (0.3, 1e-12), (2.0, 1e-12), (math.pi - 1e-4, 1e-9)):
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        r = Rotation.from_rotvec(theta * u).as_matrix()
+        np.testing.assert_allclose(sp.rotation_error(r), theta * u, rtol=0, atol=rel * theta)
+    assert np.all(sp.rotation_error(np.eye(3)) == 0.0)

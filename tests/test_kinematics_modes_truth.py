@@ -143,6 +143,17 @@ def test_forward_kinematics_without_near_is_the_working_mode_round_trip(seed):
         np.testing.assert_allclose(jm.J_P, ref.J_P, atol=1e-12)
 
 
+def test_q_with_only_a_mirrored_mode_has_no_working_mode():
+    """Q_ONE's single mode has k down: forward_kinematics without ``near`` raises (the device's
+    working mode has k up); given that mode as ``near`` it is returned (tracking allows it)."""
+    modes = assembly_modes(leg_points(Q_ONE, P), P)
+    assert len(modes) == 1 and modes.normal_z[0] < 0.0
+    with pytest.raises(NoAssemblyModeError):
+        forward_kinematics(Q_ONE, P)
+    near = Pose.from_vertices(modes.vertices[0])
+    np.testing.assert_allclose(forward_kinematics(Q_ONE, P, near=near).vertices(P), modes.vertices[0], atol=1e-12)
+
+
 def a_by_hand(q, p):
     out = np.empty((3, 3))
     for i in range(3):

@@ -127,16 +127,22 @@ def test_update_is_the_textbook_kalman_update():
     np.testing.assert_allclose(f.position, HOME.position + dx[:3], atol=1e-12)
     np.testing.assert_allclose(f.twist, np.concatenate([V0 + dx[3:6], W0 + dx[9:12]]), atol=1e-12)
     np.testing.assert_allclose(f.rotation, exp_r(dx[6:9]) @ HOME.rotation, atol=1e-12)
-    # gate: the squared Mahalanobis innovation y^T S^-1 y decides (just above / below it)
+    # gate: the squared Mahalanobis innovation y^T S^-1 y decides (just above / below it), for a
+    # large innovation and for one 100x smaller (m2 < 1: a strict gate below 1 is valid too)
+    small = Pose(HOME.position + 0.01 * (zp - HOME.position), exp_r(0.01 * log_r(zr @ HOME.rotation.T)) @ HOME.rotation)
+    y_small = np.concatenate([small.position - HOME.position, log_r(small.rotation @ HOME.rotation.T)])
+    m2s = float(y_small @ np.linalg.solve(s, y_small))
+    assert m2s < 1.0
     m2 = float(y @ np.linalg.solve(s, y))
-    for gate, accepted in ((m2 * (1 + 1e-9), True), (m2 * (1 - 1e-9), False)):
-        g = PoseFilter(gate_chi2=gate)
-        g.reset(HOME, twist=np.concatenate([V0, W0]), covariance=p0)
-        assert bool(g.update(Pose(zp, zr), rm)) is accepted and bool(g.last_accepted) is accepted
+    for meas, mm in ((Pose(zp, zr), m2), (small, m2s)):
+        for gate, accepted in ((mm * (1 + 1e-9), True), (mm * (1 - 1e-9), False)):
+            g = PoseFilter(gate_chi2=gate)
+            g.reset(HOME, twist=np.concatenate([V0, W0]), covariance=p0)
+            assert bool(g.update(meas, rm)) is accepted and bool(g.last_accepted) is accepted, (gate, mm)
         if not accepted:
-            assert np.array_equal(g.covariance, 0.5 * (p0 + p0.T)) or np.array_equal(g.covariance, p0)
-            g.reset(HOME)  # a new track: nothing rejected yet
-            assert bool(g.last_accepted) is True
+                assert np.array_equal(g.covariance, 0.5 * (p0 + p0.T)) or np.array_equal(g.covariance, p0)
+                g.reset(HOME)  # a new track: nothing rejected yet
+                assert bool(g.last_accepted) is True
 
 
 def matrix_with_cond(rng, n, cond):
