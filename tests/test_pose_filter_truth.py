@@ -198,3 +198,36 @@ def test_serial_condition_of_block_diagonal_matrices_is_numpy_cond():
         assert _serial_condition(js) == pytest.approx(np.linalg.cond(js), rel=1e-9)
     js[0:2, 0:2] = [[0.1, 0.2], [0.05, 0.1]]  # a rank-1 block: serial singularity
     assert not _serial_condition(js) < 1e12
+
+
+def test_extrapolate_is_the_constant_twist_motion():
+    f = PoseFilter()
+    f.reset(HOME, twist=np.concatenate([V0, W0]))
+    for dt in (0.0, 0.05, -0.3, 0.7):
+        e = f.extrapolate(dt)
+        np.testing.assert_allclose(e.position, HOME.position + V0 * dt, atol=1e-15)
+        np.testing.assert_allclose(e.rotation, exp_r(W0 * dt) @ HOME.rotation, atol=1e-14)
+    np.testing.assert_allclose(f.position, HOME.position, atol=0)  # the state itself is untouched
+
+
+def test_encoder_covariance_is_sigma_squared_j_jt_with_j_from_finite_differences():
+    """``encoder_measurement``: the pose of FK and ``sigma_q^2 J J^T`` with J (twist of B_1 per joint
+    rate, the filter's error-state (dp, dtheta)) by central differences of the forward kinematics
+    at h = 1e-6 rad: J to ~1e-9 on O(0.1-1) entries, so J J^T to ~1e-8 relative to its largest entry."""
+    from mepam_env.control.pose_filter import encoder_measurement
+    from mepam_env.kinematics import forward_kinematics, inverse_kinematics, sample_workspace_poses
+
+    sigma = 2e-4
+    for pose in [HOME] + sample_workspace_poses(np.random.default_rng(75), 2):
+        q = inverse_kinematics(pose)
+        j = np.zeros((6, 6))
+        for c in range(6):
+            e = np.zeros(6)
+            e[c] = 1e-6
+            pp, pm = forward_kinematics(q + e, near=pose), forward_kinematics(q - e, near=pose)
+            j[:3, c] = (pp.position - pm.position) / 2e-6
+            j[3:, c] = log_r(pp.rotation @ pm.rotation.T) / 2e-6
+        got_pose, cov = encoder_measurement(q, sigma_q_rad=sigma, near=pose)
+        np.testing.assert_allclose(got_pose.vertices(), pose.vertices(), atol=1e-12)
+        ref = sigma**2 * j @ j.T
+        np.testing.assert_allclose(cov, ref, rtol=0, atol=1e-7 * np.abs(ref).max())
