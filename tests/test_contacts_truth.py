@@ -75,3 +75,17 @@ def test_spring_rotation_error_is_theta_u_down_to_tiny_and_up_to_pi_angles():
         r = Rotation.from_rotvec(theta * u).as_matrix()
         np.testing.assert_allclose(sp.rotation_error(r), theta * u, rtol=0, atol=rel * theta)
     assert np.all(sp.rotation_error(np.eye(3)) == 0.0)
+
+
+def test_wall_force_starts_only_past_the_surface_scalar_and_batch():
+    """"The force ... while d > 0 and nothing otherwise" (contacts docstring): exactly on the default
+    floor (z = 0.17 m, d = 0 in floats) and moving into it, the force is still zero, in
+    ``wrench`` and ``wrench_batch`` alike; 1 mm below it, K d - b v.n by hand."""
+    wall = PlaneWall()
+    p = np.array([[0.01, -0.02, 0.17], [0.0, 0.0, 0.169]])
+    v = np.array([[0.0, 0.0, -0.5], [0.0, 0.0, -0.5]])
+    batch = wall.wrench_batch(p, v)
+    for k in range(2):
+        np.testing.assert_array_equal(batch[k], wall.wrench(p[k], v[k], None, None))
+    assert np.all(batch[0] == 0.0)
+    np.testing.assert_allclose(batch[1], [0, 0, 2000.0 * 0.001 + 2.0 * 0.5, 0, 0, 0], rtol=1e-9)

@@ -129,6 +129,11 @@ def test_nearest_mode_selection_returns_each_mode_given_as_near():
             status = em.measure(q, near)  # SINGULAR is possible; the pose is written first
             assert status != KK.NO_SOLUTION
             np.testing.assert_allclose(em.vertices, b, atol=1e-12)
+            # the public path (assembly_modes sorted by distance to near, no k-up preference)
+            fk = forward_kinematics(q, P, near=Pose.from_vertices(near))
+            np.testing.assert_allclose(fk.vertices(P), b, atol=1e-12)
+    # without near, k up comes first: Q_FOUR's working mode is one of its two k-up modes
+    assert assembly_modes(leg_points(Q_FOUR, P), P).normal_z[0] > 0.0
 
 
 @pytest.mark.parametrize("seed", [63, 64])
