@@ -279,3 +279,22 @@ def test_results_are_immutable_and_compare_by_identity():
         with pytest.raises(ValueError):
             arr[0] = 1.0
     assert isinstance(home_pose(P), Pose)
+
+
+def test_ik_failures_name_their_own_reason():
+    """Two different failures, two reasons: the platform 0.3 m above home is beyond the arms'
+    reach (|A_i - W_i| > d1 + d2 = 0.275 m for every leg, by hand below); with a 0.2 m link the
+    home pose needs a sliding length beyond it (l_i by hand from DESIGN.md section 2)."""
+    from mepam_env.kinematics import UnreachablePoseError, sliding_lengths
+
+    high = Pose(np.asarray(home_pose(P).position) + np.array([0.0, 0.0, 0.3]), home_pose(P).rotation)
+    for i, b in enumerate(high.vertices(P)):
+        al = 2 * math.pi * i / 3
+        u = np.array([-math.sin(al), math.cos(al), 0.0]) @ b - P.pivot_x_m  # x_i coordinate (O_i . x_i = 0)
+        assert math.hypot(u, b[2] - P.pivot_z_m) > P.arm_a_length_m + P.arm_b_length_m
+    with pytest.raises(UnreachablePoseError, match="lever arms cannot reach"):
+        inverse_kinematics(high, P)
+    short = MEPaMParams(link_length_m=0.2)
+    assert np.any(sliding_lengths(home_pose(P), short) > 0.2)
+    with pytest.raises(UnreachablePoseError, match="sliding length"):
+        inverse_kinematics(home_pose(P), short)
