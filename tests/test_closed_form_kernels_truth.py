@@ -94,3 +94,20 @@ def test_gate_threshold_is_the_chi_square_quantile_and_line_sigma_follows_its_do
     assert line_sigma_for_noise("none") == 0.5 and line_sigma_for_noise("paper") == 0.5
     assert line_sigma_for_noise(("gaussian", 3.0)) == pytest.approx(1.5, abs=1e-15)
     assert line_sigma_for_noise(("gaussian", 0.4)) == 0.5
+
+
+def test_gate_statistic_scales_as_one_over_sigma_squared():
+    """chi2 = sum r^2 / line_sigma_px^2: the residuals r (px) of one set of lines do not depend on the
+    assumed sigma, so chi2 sigma^2 is the same for every sigma (to rounding, 1e-12 relative)."""
+    from mepam_env.kinematics import home_pose
+    from mepam_env.vision import leg_edge_lines
+    from mepam_env.vision.closed_form import LineEstimator
+
+    lines = leg_edge_lines(home_pose(), noise="paper", rng=np.random.default_rng(93))
+    vals = []
+    for s in (0.5, 1.0, 3.0):
+        est = LineEstimator(line_sigma_px=s)
+        est.estimate(lines)
+        assert est.n_residuals >= 7 and est.chi2 > 0.0
+        vals.append(est.chi2 * s * s)
+    assert vals[1] == pytest.approx(vals[0], rel=1e-12) and vals[2] == pytest.approx(vals[0], rel=1e-12)
