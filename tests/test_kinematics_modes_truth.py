@@ -298,3 +298,11 @@ def test_ik_failures_name_their_own_reason():
     assert np.any(sliding_lengths(home_pose(P), short) > 0.2)
     with pytest.raises(UnreachablePoseError, match="sliding length"):
         inverse_kinematics(home_pose(P), short)
+
+
+def test_points_must_be_a_finite_3x3_array():
+    a = leg_points(inverse_kinematics(home_pose(P), P), P)
+    for bad in (a[:2], np.vstack([a, a[:1]]), np.where(np.eye(3, dtype=bool), np.nan, a),
+                np.where(np.eye(3, dtype=bool), np.inf, a)):
+        with pytest.raises(ValueError, match="points"):
+            assembly_modes(bad, P)
