@@ -306,3 +306,14 @@ def test_points_must_be_a_finite_3x3_array():
                 np.where(np.eye(3, dtype=bool), np.inf, a)):
         with pytest.raises(ValueError, match="points"):
             assembly_modes(bad, P)
+
+
+def test_ik_refuses_an_exactly_vertical_platform_as_not_k_up():
+    """inverse_kinematics docstring: k . z0 <= 0 is refused ("upside down"); k . z0 = 0 exactly (a
+    platform turned 90 deg about x: R[2, 2] = 0.0 in floats) is on the refused side."""
+    from mepam_env.kinematics import UnreachablePoseError
+
+    r = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+    assert r[2, 2] == 0.0
+    with pytest.raises(UnreachablePoseError, match="upside down"):
+        inverse_kinematics(Pose(np.asarray(home_pose(P).position), r), P)
