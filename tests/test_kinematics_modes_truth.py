@@ -317,3 +317,23 @@ def test_ik_refuses_an_exactly_vertical_platform_as_not_k_up():
     assert r[2, 2] == 0.0
     with pytest.raises(UnreachablePoseError, match="upside down"):
         inverse_kinematics(Pose(np.asarray(home_pose(P).position), r), P)
+
+
+def test_quartic_uses_the_given_geometry_and_workspace_box_condition_bound():
+    """The quartic for a 0.12 m platform vanishes at that platform's true l_1 (relative to its scale,
+    as in test_kinematics_truth); the default-geometry quartic does not. WorkspaceBox.max_condition
+    must be > 1 (docstring): 1.5 is valid, 1.0 is not."""
+    from mepam_env.kinematics import WorkspaceBox, quartic_coefficients, sliding_lengths
+
+    wide = MEPaMParams(platform_side_m=0.12)
+    pose = sample_workspace_poses(np.random.default_rng(66), 1, wide)[0]
+    a = leg_points(inverse_kinematics(pose, wide), wide)
+    l1 = sliding_lengths(pose, wide)[0]
+    powers = np.abs(l1) ** np.arange(4, -1, -1)
+    c = quartic_coefficients(a, wide)
+    assert abs(np.polyval(c, l1)) < 1e-10 * (np.abs(c) @ powers)
+    c0 = quartic_coefficients(a)
+    assert abs(np.polyval(c0, l1)) > 1e-4 * (np.abs(c0) @ powers)
+    assert WorkspaceBox(max_condition=1.5).max_condition == 1.5
+    with pytest.raises(ValueError, match="max_condition"):
+        WorkspaceBox(max_condition=1.0)
