@@ -29,7 +29,11 @@ Metrics per episode (aggregated per cell over seeds)
 * ``saturation_pct``: mean fraction of motors at the torque limit;
 * ``energy_mj``: passivity violation ``max(0, max_t G(t))`` of :mod:`.traces` (energy the
   rendered environment + residual created: work of the commanded wrench on the true motion plus
-  the environment's potential at the true pose); ``energy_end_mj``: ``G(end)``;
+  the environment's potential at the true pose; the command is the env's
+  ``info["wrench_commanded"]``, after the residual gate); ``energy_end_mj``: ``G(end)``;
+* ``port_created_mj``: energy created at the user port, ``max(0, -min_t E(t))`` of the env's
+  ``info["energy_user_port_j"]`` (DESIGN.md 8: the grip wrench on the true handle motion);
+  ``port_end_mj``: ``E(end)`` (energy the device absorbed from the hand);
 * ``steps_per_s``: episode steps / wall time (env + agent);
 * ``terminated``: fraction of episodes ended early.
 
@@ -62,7 +66,7 @@ from mepam_env.haptics import HOME_CENTROID_M, PlaneWall, Sphere, Spring  # noqa
 from . import report as R  # noqa: E402
 from .controllers_plots import make_plots  # noqa: E402
 from .optional import has_image_extraction  # noqa: E402
-from .traces import PoseRecorder, commanded_wrench, energy_balance, energy_created_j, step_response  # noqa: E402
+from .traces import PoseRecorder, energy_balance, energy_created_j, step_response, user_port_created_j  # noqa: E402
 
 SOURCES: dict[str, dict] = {
     "oracle": {"pose_source": "oracle"},
@@ -155,8 +159,8 @@ def run_job(job: dict) -> dict:
     except Exception as exc:  # noqa: BLE001 - one broken cell must not kill the grid
         out["error"] = f"{type(exc).__name__}: {exc}"
         return out
-    g = energy_balance(rec.centroids, rec.rotations,
-                       commanded_wrench(res.wrench_desired, res.actions, rec.action_scale, rec.action_mode), rec.venv)
+    g = energy_balance(rec.centroids, rec.rotations, rec.commanded_wrench(), rec.venv)
+    e_port = rec.energy_user_port_j
     fe, me = np.linalg.norm(res.force_error, axis=1), np.linalg.norm(res.moment_error, axis=1)
     sr = {"settling_time_s": math.nan, "overshoot_pct": math.nan, "onset_s": math.nan}
     if job["task"] in CONTACT_TASKS and job["profile"] in STEADY_PROFILES:
@@ -168,7 +172,8 @@ def run_job(job: dict) -> dict:
         settling_s=sr["settling_time_s"], overshoot_pct=sr["overshoot_pct"], contact=math.isfinite(sr["onset_s"]),
         est_mm=float(res.estimation_error_m.mean() * 1e3), est_deg=float(np.degrees(res.estimation_error_rad.mean())),
         saturation_pct=float(res.saturation.mean() * 100.0), energy_mj=energy_created_j(g) * 1e3,
-        energy_end_mj=float(g[-1]) * 1e3, steps_per_s=res.length / res.wall_time_s,
+        energy_end_mj=float(g[-1]) * 1e3, port_created_mj=user_port_created_j(e_port) * 1e3,
+        port_end_mj=float(e_port[-1]) * 1e3, steps_per_s=res.length / res.wall_time_s,
         terminated=bool(res.terminated), termination=res.termination, ret=res.episode_return,
         est_sample_mm=res.estimation_error_m[:: max(1, res.length // 200)] * 1e3,
         est_sample_deg=np.degrees(res.estimation_error_rad[:: max(1, res.length // 200)]),
@@ -232,6 +237,9 @@ def aggregate(episodes: list[dict], keys: tuple[str, ...]) -> list[dict]:
             "saturation_pct": _nanmean(e["saturation_pct"] for e in eps),
             "energy_mj": _nanmean(e["energy_mj"] for e in eps), "energy_max_mj": max(e["energy_mj"] for e in eps),
             "energy_end_mj": _nanmean(e["energy_end_mj"] for e in eps),
+            "port_created_mj": _nanmean(e["port_created_mj"] for e in eps),
+            "port_created_max_mj": max(e["port_created_mj"] for e in eps),
+            "port_end_mj": _nanmean(e["port_end_mj"] for e in eps),
             "steps_per_s": _nanmean(e["steps_per_s"] for e in eps),
             "terminated": sum(e["terminated"] for e in eps) / len(eps),
         })
@@ -247,7 +255,9 @@ METRIC_COLS = (  # (key, header, format)
     ("moment_rmse_nm", "M RMSE (N m)", ".4f"), ("moment_max_nm", "M max (N m)", ".3f"),
     ("settling_s", "settle 5% (s)", ".3f"), ("settled", "settled", "s"), ("overshoot_pct", "overshoot (%)", ".1f"),
     ("est_mm", "est. pos (mm)", ".3f"), ("est_deg", "est. rot (deg)", ".3f"), ("saturation_pct", "sat. (%)", ".2f"),
-    ("energy_mj", "max G (mJ)", ".3f"), ("energy_end_mj", "G end (mJ)", "+.3f"), ("steps_per_s", "steps/s", ",.0f"),
+    ("energy_mj", "max G (mJ)", ".3f"), ("energy_end_mj", "G end (mJ)", "+.3f"),
+    ("port_created_mj", "port created (mJ)", ".3f"), ("port_end_mj", "port E end (mJ)", "+.3f"),
+    ("steps_per_s", "steps/s", ",.0f"),
     ("terminated", "term.", ".2f"),
 )
 
@@ -256,7 +266,8 @@ def table(rows: list[dict], keys: tuple[str, ...]) -> tuple[str, list, list]:
     """(markdown, csv headers, csv rows) of aggregated rows."""
     headers = list(keys) + ["episodes"] + [h for _, h, _ in METRIC_COLS]
     md_rows = [[r[k] for k in keys] + [r["episodes"]] + [_f(r[k], f) for k, _, f in METRIC_COLS] for r in rows]
-    csv_keys = list(keys) + ["episodes", "steps"] + [k for k, _, _ in METRIC_COLS] + ["energy_max_mj"]
+    csv_keys = list(keys) + ["episodes", "steps"] + [k for k, _, _ in METRIC_COLS] + ["energy_max_mj",
+                                                                                       "port_created_max_mj"]
     return (R.markdown_table(headers, md_rows, align="l" * len(keys) + "r" * (len(headers) - len(keys))),
             csv_keys, [[r[k] for k in csv_keys] for r in rows])
 
@@ -329,7 +340,8 @@ def run(args: argparse.Namespace) -> int:
     R.write_csv(out / "cells.csv", hc, cc)
     ep_keys = ("source", "controller", "task", "profile", "seed", "steps", "force_rmse_n", "force_max_n",
                "moment_rmse_nm", "moment_max_nm", "settling_s", "overshoot_pct", "est_mm", "est_deg",
-               "saturation_pct", "energy_mj", "energy_end_mj", "steps_per_s", "terminated", "termination", "ret")
+               "saturation_pct", "energy_mj", "energy_end_mj", "port_created_mj", "port_end_mj", "steps_per_s",
+               "terminated", "termination", "ret")
     R.write_csv(out / "episodes.csv", ep_keys + ("error",),
                 [[e.get(k, "") for k in ep_keys + ("error",)] for e in episodes])
     with R.Stopwatch() as sw_plot:
@@ -342,7 +354,8 @@ def run(args: argparse.Namespace) -> int:
     for n in notes:
         print(f"- {n}")
     print("- max G: passivity violation max(0, max_t G) of the commanded wrench's energy balance (agents/benchmark/"
-          "traces.py); settle/overshoot: 5 % band on the true penetration (wall, sphere; steady pushes "
+          "traces.py); port created: energy created at the user port max(0, -min_t E), E = info"
+          "['energy_user_port_j'] (grip wrench on the true handle motion); settle/overshoot: 5 % band on the true penetration (wall, sphere; steady pushes "
           f"{', '.join(STEADY_PROFILES)}), '-' = no contact, not settled or not applicable")
     print(f"- plots ({sw_plot.elapsed_s:.1f} s): " + ", ".join(str(p) for p in pngs))
     print(f"- wrote summary.{{md,csv}}, cells.{{md,csv}}, episodes.csv, run.json to {out}; "

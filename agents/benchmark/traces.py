@@ -6,12 +6,21 @@ energy metrics also need the *true* avatar motion, which :class:`PoseRecorder`
 (passed as its ``frame_fn``) reads from the simulator after the reset and after
 every step.
 
-Energy balance of the rendered virtual environment (the passivity check)
------------------------------------------------------------------------
+Energy at the user port (DESIGN.md section 8; the passivity measure)
+--------------------------------------------------------------------
+The env integrates the energy the device absorbs from the hand, ``E(t)``, from the
+grip wrench and the true handle motion (``info["energy_user_port_j"]``,
+:mod:`mepam_env.env.port_energy`); :class:`PoseRecorder` keeps it per step and
+:func:`user_port_created_j` gives the energy created, ``max(0, -min_t E)``. It
+needs no estimated quantity and counts everything the loop does.
+
+Energy balance of the commanded wrench (the controller-side view)
+-----------------------------------------------------------------
 The controller holds the commanded haptic wrench ``W_k = (F_k, M_k)`` (force at
-the centroid, moment, F0; ``F_d`` plus the agent's residual in ``residual``
-mode, the agent's wrench in ``wrench`` mode; gravity compensation excluded)
-over the control period ``k``. The work it does on the real device over that
+the centroid, moment, F0; what the env reports as ``info["wrench_commanded"]``:
+``F_d`` plus the agent's residual after the residual gate in ``residual`` mode,
+the agent's wrench in ``wrench`` mode; gravity compensation excluded) over the
+control period ``k``. The work it does on the real device over that
 period is, exactly for a zero-order hold, ``F_k . (c_{k+1} - c_k)`` plus
 ``M_k . theta_k`` (``theta_k`` the rotation vector of ``R_{k+1} R_k^T``, first
 order), with ``c``, ``R`` the *true* centroid and orientation. The energy
@@ -38,12 +47,16 @@ class PoseRecorder:
     """``frame_fn`` for :func:`agents.metrics.run_episode`: true centroid and rotation per step.
 
     After an episode: ``centroids`` (T+1, 3) and ``rotations`` (T+1, 3, 3) (index 0 is the reset
-    state), ``venv`` (the episode's virtual environment), ``action_scale`` (6,) and ``action_mode``.
+    state), ``wrenches_commanded`` (T, 6) (the env's ``info["wrench_commanded"]`` of each step),
+    ``energy_user_port_j`` (T+1,) (the env's ``info["energy_user_port_j"]``, 0 at the reset),
+    ``venv`` (the episode's virtual environment), ``action_scale`` (6,) and ``action_mode``.
     """
 
     def __init__(self) -> None:
         self._c: list = []
         self._r: list = []
+        self._w: list = []
+        self._e: list = []
         self.venv = None
         self.action_scale = np.zeros(6)
         self.action_mode = "residual"
@@ -51,13 +64,16 @@ class PoseRecorder:
     def __call__(self, env, t: int) -> None:
         u = env.unwrapped
         if t == 0:
-            self._c, self._r = [], []
+            self._c, self._r, self._w, self._e = [], [], [], []
             self.venv = u.scenario.venv
             self.action_scale = u.action_scale  # (a copy)
             self.action_mode = u.action_mode
         pose = u.physics.true_pose()
         self._c.append(pose.centroid(u.params))
         self._r.append(pose.rotation)
+        self._e.append(u.user_port.energy_j)
+        if t > 0:
+            self._w.append(u.wrench_commanded)
 
     @property
     def centroids(self) -> np.ndarray:
@@ -67,20 +83,39 @@ class PoseRecorder:
     def rotations(self) -> np.ndarray:
         return np.asarray(self._r, float).reshape(-1, 3, 3)
 
+    @property
+    def wrenches_commanded(self) -> np.ndarray:
+        return np.asarray(self._w, float).reshape(-1, 6)
+
+    @property
+    def energy_user_port_j(self) -> np.ndarray:
+        return np.asarray(self._e, float)
+
+    def commanded_wrench(self) -> np.ndarray:
+        """(T, 6) :func:`commanded_wrench` of the recorded episode."""
+        return commanded_wrench(self.wrenches_commanded, self.action_mode)
+
     def penetration_m(self) -> np.ndarray:
         """(T,) contact depth of the true centroid after each step (0 for environments without surfaces)."""
         return np.array([self.venv.penetration_m(c) for c in self.centroids[1:]])
 
 
-def commanded_wrench(wrench_desired: np.ndarray, actions: np.ndarray, action_scale: np.ndarray,
-                     action_mode: str) -> np.ndarray:
-    """(T, 6) haptic wrench the controller rendered through J^T (before clipping; NaN in torque mode)."""
-    a = np.clip(np.asarray(actions, float).reshape(-1, 6), -1.0, 1.0) * action_scale
-    if action_mode == "residual":
-        return np.asarray(wrench_desired, float) + a
-    if action_mode == "wrench":
-        return a
-    return np.full_like(a, np.nan)
+def commanded_wrench(wrench_commanded: np.ndarray, action_mode: str) -> np.ndarray:
+    """(T, 6) haptic wrench the controller rendered through J^T: the env's own
+    ``info["wrench_commanded"]`` per step (after action clipping and the residual gate, before
+    motor-torque clipping); NaN in torque mode (no wrench is commanded there)."""
+    w = np.asarray(wrench_commanded, float).reshape(-1, 6)
+    if action_mode == "torque":
+        return np.full_like(w, np.nan)
+    return w.copy()
+
+
+def user_port_created_j(energy_j: np.ndarray) -> float:
+    """Energy created at the user port, ``max(0, -min_t E(t))`` (J) of a recorded ``E`` (from rest)."""
+    e = np.asarray(energy_j, float)
+    if not len(e) or not np.isfinite(e).all():
+        return float("nan")
+    return float(max(0.0, -np.min(e)))
 
 
 def _rotvec_small(r_rel: np.ndarray) -> np.ndarray:

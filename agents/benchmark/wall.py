@@ -21,7 +21,9 @@ contact onset), steady-state felt-vs-ideal error, and the energy balance G(t) of
 stored energy; ideal wall: G <= 0). ``max G`` is the largest transient excess (a ZOH
 wall stores, unopposed, the energy of its first contact period, a few uJ); the
 verdict "passive" is ``G(end) <= 0``: over the episode, the sampled wall dissipated
-at least what it created.
+at least what it created. Both parts also report the energy created at the user port,
+``max(0, -min_t E(t))`` of ``info["energy_user_port_j"]`` (DESIGN.md 8: the grip wrench on
+the true handle motion), ``port created``.
 Plot: penetration and felt vs ideal force over time, ``wall_5000.png`` (:mod:`.wall_plots`).
 """
 
@@ -41,7 +43,7 @@ from mepam_env.haptics import (DEFAULT_CONTROL_DT_S, HOME_CENTROID_M, PASSIVITY_
                               passivity_min_damping)
 
 from . import report as R
-from .traces import PoseRecorder, commanded_wrench, energy_balance, energy_created_j, step_response, window_mean
+from .traces import PoseRecorder, energy_balance, energy_created_j, step_response, user_port_created_j, window_mean
 from .wall_plots import plot_dynamic
 
 SETTLE_WINDOW_S = 0.5
@@ -75,10 +77,9 @@ def wall_episode(stiffness: float, damping: float, gap_m: float, env_kw: dict, p
     res = run_episode(env, ZeroResidual(env.action_space), seed=seed, frame_fn=rec)
     env.close()
     n = np.asarray(wall.normal)
-    g = energy_balance(rec.centroids, rec.rotations,
-                       commanded_wrench(res.wrench_desired, res.actions, rec.action_scale, rec.action_mode), wall)
+    g = energy_balance(rec.centroids, rec.rotations, rec.commanded_wrench(), wall)
     return {"t": res.times_s, "felt_n": res.wrench_felt[:, :3] @ n, "ideal_n": res.wrench_ideal[:, :3] @ n,
-            "penetration_m": rec.penetration_m(), "energy_j": g, "result": res}
+            "penetration_m": rec.penetration_m(), "energy_j": g, "port_j": rec.energy_user_port_j, "result": res}
 
 
 # ---- (a) ------------------------------------------------------------------------------
@@ -97,12 +98,14 @@ def static_accuracy(quick: bool, seeds: int, gap_m: float) -> list[dict]:
             ideal = window_mean(ep["t"], ep["ideal_n"], SETTLE_WINDOW_S)
             w = ep["t"] >= ep["t"][-1] - SETTLE_WINDOW_S + 1e-12
             per.append({"felt": felt, "ideal": ideal, "err_pct": 100.0 * abs(felt - ideal) / abs(ideal),
+                        "port_created_mj": user_port_created_j(ep["port_j"]) * 1e3,
                         "felt_std": float(ep["felt_n"][w].std()),
                         "est_mm": float(ep["result"].estimation_error_m[w].mean() * 1e3),
                         "terminated": ep["result"].terminated})
         rows.append({"source": label, "K": k, "b": b, "seeds": len(per), "pose_source": env_kw["pose_source"],
                      **{key: float(np.mean([p[key] for p in per])) for key in ("felt", "ideal", "err_pct",
-                                                                              "felt_std", "est_mm")},
+                                                                              "felt_std", "est_mm",
+                                                                              "port_created_mj")},
                      "err_pct_max": float(max(p["err_pct"] for p in per)),
                      "terminated": sum(p["terminated"] for p in per)})
     ref = rows[0]["err_pct"]
@@ -114,7 +117,8 @@ def static_accuracy(quick: bool, seeds: int, gap_m: float) -> list[dict]:
 
 
 A_HEADERS = ("source", "seeds", "felt F_n (N)", "ideal F_n (N)", "|error| (%)", "max over seeds (%)",
-             "extra vs oracle (pp)", "felt std (N)", "est. error (mm)", "mean within 2 %", "steady (std < 2 %)")
+             "extra vs oracle (pp)", "felt std (N)", "est. error (mm)", "mean within 2 %", "steady (std < 2 %)",
+             "port created (mJ)")
 
 
 def a_table(rows: list[dict]) -> str:
@@ -122,7 +126,8 @@ def a_table(rows: list[dict]) -> str:
                                          f"{r['err_pct']:.3f}", f"{r['err_pct_max']:.3f}", f"{r['extra_pct']:+.3f}",
                                          f"{r['felt_std']:.4f}", f"{r['est_mm']:.4f}",
                                          "yes" if r["within_2pct"] else "NO",
-                                         "yes" if r["steady"] else "NO (limit cycle)"] for r in rows])
+                                         "yes" if r["steady"] else "NO (limit cycle)",
+                                         f"{r['port_created_mj']:.4f}"] for r in rows])
 
 
 # ---- (b) ------------------------------------------------------------------------------
@@ -144,6 +149,8 @@ def dynamic_response(quick: bool, gap_m: float) -> tuple[list[dict], dict]:
                      "penetration_mm": sr["final"] * 1e3, "overshoot_pct": sr["overshoot_pct"],
                      "settling_s": sr["settling_time_s"], "ss_error_pct": 100.0 * (felt - ideal) / ideal,
                      "felt": felt, "ideal": ideal, "energy_created_mj": energy_created_j(e) * 1e3,
+                     "port_created_mj": user_port_created_j(ep["port_j"]) * 1e3,
+                     "port_end_mj": float(ep["port_j"][-1]) * 1e3,
                      "energy_max_at_s": float(np.argmax(e)) * dt, "energy_final_mj": float(e[-1]) * 1e3,
                      "terminated": ep["result"].terminated, "passive": float(e[-1]) <= 0.0})
         traces[label] = ep
@@ -152,7 +159,7 @@ def dynamic_response(quick: bool, gap_m: float) -> tuple[list[dict], dict]:
 
 B_HEADERS = ("case", "b (N s/m)", "K T/2 (N s/m)", "contact at (s)", "penetration (mm)", "overshoot (%)",
              "settling 2 % (s)", "ss error felt vs ideal (%)", "max G (mJ)", "at (s)", "G(end) (mJ)",
-             "passive (G(end) <= 0)")
+             "passive (G(end) <= 0)", "port created (mJ)", "port E end (mJ)")
 
 
 def b_table(rows: list[dict]) -> str:
@@ -164,7 +171,8 @@ def b_table(rows: list[dict]) -> str:
                                          f(r["settling_s"], 3), f"{r['ss_error_pct']:+.4f}",
                                          f"{r['energy_created_mj']:.4f}", f"{r['energy_max_at_s']:.3f}",
                                          f"{r['energy_final_mj']:+.4f}",
-                                         "yes" if r["passive"] else "NO"] for r in rows])
+                                         "yes" if r["passive"] else "NO", f"{r['port_created_mj']:.4f}",
+                                         f"{r['port_end_mj']:+.4f}"] for r in rows])
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

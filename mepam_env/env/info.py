@@ -8,37 +8,46 @@ vector envs stack every key into a numeric array; the poses become
 likewise ``_estimate``; the text fields become the codes below. Both modes carry
 every reward term.
 
-========================  =========  ================================================
-key                       mode       meaning (unit)
-========================  =========  ================================================
-reward, reward_*          both       the reward and each of its terms
-force_error_n             both       ``|f_felt - f_ideal|`` (N)
-moment_error_nm           both       ``|m_felt - m_ideal|`` (N m)
-estimation_error_m        both       ``|B_1 estimate - B_1 true|`` (m)
-estimation_error_rad      both       geodesic angle between the rotations (rad)
-estimate_ok               both       the latest estimate succeeded (bool)
-wrench_desired            both       F_d at X_hat (N, N m), F0
-wrench_commanded          both       the wrench the controller rendered: F_d + residual
-                                     (after the gate) in ``residual`` mode, the action in
-                                     ``wrench`` mode, zeros in ``torque`` mode (N, N m)
-wrench_ideal              both       Z_env at the true pose (N, N m)
-wrench_felt               both       grip wrench on the hand (N, N m)
-torques                   both       commanded motor torques after clipping (N m)
-saturation                both       share of motors at their torque limit
-action_clipped            both       entries of the action outside [-1, 1] this step
-time_s                    both       simulated time (s)
-physics_diverged          both       MuJoCo flagged a bad state this step (bool)
-task_id, profile_id       both       :data:`TASK_CODES` / :data:`PROFILE_CODES` index, -1 custom
-device_id                 both       the simulated device (``env.device_hook``): 0 nominal, else its
-                                     48-bit id (the int of ``info["device"]["device_id"]``)
-device                    full       at reset only: the true device's description (dict)
-termination_code          both       bitmask of :data:`TERMINATION_CODES`, 0 if running
-pose_true, pose_estimate  full       :class:`~mepam_env.pose.Pose`
-task, profile             full       names (class name for custom instances)
-termination               full       comma-separated reasons, ``""`` if running
-position_true_m, ...      scalars    ``position_true_m`` (3), ``rotation_true`` (9),
-                                     ``position_estimate_m`` (3), ``rotation_estimate`` (9)
-========================  =========  ================================================
+==========================  =========  ================================================
+key                         mode       meaning (unit)
+==========================  =========  ================================================
+reward, reward_*            both       the reward and each of its terms
+force_error_n               both       ``|f_felt - f_ideal|`` (N)
+moment_error_nm             both       ``|m_felt - m_ideal|`` (N m)
+estimation_error_m          both       ``|B_1 estimate - B_1 true|`` (m)
+estimation_error_rad        both       geodesic angle between the rotations (rad)
+estimate_ok                 both       the latest estimate succeeded (bool)
+wrench_desired              both       F_d at X_hat (N, N m), F0
+wrench_commanded            both       the wrench the controller rendered: F_d + residual
+                                       (action clipped to [-1, 1], after the gate) in
+                                       ``residual`` mode, the action in ``wrench`` mode, zeros
+                                       in ``torque`` mode (N, N m); before motor-torque
+                                       clipping (``saturation`` > 0 flags the steps where
+                                       the torques realise less)
+energy_user_port_j          both       E(t): energy the device absorbed from the hand so far,
+                                       integral of ``-(f_felt . v + m_felt . omega)`` at the
+                                       handle (true motion; trapezoid rule per physics step;
+                                       :mod:`mepam_env.env.port_energy`) (J)
+energy_created_user_port_j  both       energy the rendering created so far,
+                                       ``max(0, -min_t E(t))`` (J); 0 for a passive loop
+wrench_ideal                both       Z_env at the true pose (N, N m)
+wrench_felt                 both       grip wrench on the hand (N, N m)
+torques                     both       commanded motor torques after clipping (N m)
+saturation                  both       share of motors at their torque limit
+action_clipped              both       entries of the action outside [-1, 1] this step
+time_s                      both       simulated time (s)
+physics_diverged            both       MuJoCo flagged a bad state this step (bool)
+task_id, profile_id         both       :data:`TASK_CODES` / :data:`PROFILE_CODES` index, -1 custom
+device_id                   both       the simulated device (``env.device_hook``): 0 nominal, else its
+                                       48-bit id (the int of ``info["device"]["device_id"]``)
+device                      full       at reset only: the true device's description (dict)
+termination_code            both       bitmask of :data:`TERMINATION_CODES`, 0 if running
+pose_true, pose_estimate    full       :class:`~mepam_env.pose.Pose`
+task, profile               full       names (class name for custom instances)
+termination                 full       comma-separated reasons, ``""`` if running
+position_true_m, ...        scalars    ``position_true_m`` (3), ``rotation_true`` (9),
+                                       ``position_estimate_m`` (3), ``rotation_estimate`` (9)
+==========================  =========  ================================================
 """
 
 from __future__ import annotations

@@ -25,6 +25,7 @@ from ._kernels import as_action_array, clip_action, fill_plucker_obs
 from .arguments import ACTION_MODES, check_arguments
 from .device_hook import DeviceModel
 from .info import PROFILE_CODES, TASK_CODES, build_info, name_code
+from .port_energy import UserPortEnergy
 from .rendering import AVAILABLE_RENDER_MODES, Renderer
 from .rewards import RewardConfig
 from .task import TRAIN_PROFILES, Scenario, parse_reset_options, with_user_arm
@@ -77,7 +78,10 @@ class MEPaMHapticEnv(gym.Env):
     simulation, ``ideal`` the virtual environment at the true pose. Every term is
     in ``info``, with the poses, estimation errors, the desired, commanded, ideal
     and felt wrenches, torques, saturation, clipped action entries, task, profile
-    and termination: the table is in :mod:`mepam_env.env.info`
+    and termination, and the energy at the user port (``energy_user_port_j``: what the
+    device absorbed from the hand, from the grip wrench and the true handle motion;
+    ``energy_created_user_port_j = max(0, -min E)``, 0 for a passive rendering; DESIGN.md
+    section 8): the table is in :mod:`mepam_env.env.info`
     (``info_mode="scalars"``: numbers and arrays only, for vector envs).
 
     Reward scale per profile: the transparency term is a squared force error in
@@ -165,6 +169,7 @@ class MEPaMHapticEnv(gym.Env):
     * v0: initial release. Later additions that change no result: registered with
       ``max_episode_steps=2000``; ``reset(options=...)``; ``info_mode``;
       ``info["wrench_commanded"]``, ``info["action_clipped"]`` and the integer codes;
+      ``info["energy_user_port_j"]`` and ``info["energy_created_user_port_j"]``;
       render modes ``depth_array``, ``rgb_array_list`` and ``human``, ``render_every``
       and ``camera_name``; ``unwrapped.model``, ``.data``, ``.dt``; actions that are not
       6 real numbers raise ``TypeError``.
@@ -228,6 +233,7 @@ class MEPaMHapticEnv(gym.Env):
         if n_sub < 1 or abs(n_sub * dt_phys * control_hz - 1) > 1e-9:
             raise ValueError(f"control_hz must divide the physics rate {1 / dt_phys:g} Hz, got {control_hz!r}")
         self.n_substeps, self.dt = n_sub, n_sub * dt_phys
+        self.user_port = UserPortEnergy(dt_phys)  # energy the device absorbs from the hand (port_energy.py)
         self.render_every = int(render_every)
         fps = 1.0 / (self.dt * self.render_every)
         self.metadata = {**self.metadata, "render_fps": int(round(fps)) if abs(fps - round(fps)) < 1e-9 else fps}
@@ -292,6 +298,11 @@ class MEPaMHapticEnv(gym.Env):
         return self.sim.data
 
     @property
+    def wrench_commanded(self) -> np.ndarray:
+        """Copy of the last step's ``info["wrench_commanded"]`` (N, N m), for frame callbacks."""
+        return self._wrench_commanded.copy()
+
+    @property
     def action_scale(self) -> np.ndarray:
         """Copy of the (6,) action scale: residual / wrench modes N (force 0:3), N m (moment 3:6); torque mode N m."""
         return self._action_scale.copy()
@@ -328,6 +339,7 @@ class MEPaMHapticEnv(gym.Env):
         self._last_action[:] = 0.0
         self._wrench_desired[:] = 0.0
         self._wrench_commanded[:] = 0.0
+        self.user_port.reset()
         self.controller.twist_hat[:] = 0.0
         self.scenario.reset(rng, self.physics, q0, start.vertices(self.params), opts.get("task"), opts.get("profile"))
         self._task_id = name_code(self.scenario.task_name, TASK_CODES)
@@ -387,7 +399,9 @@ class MEPaMHapticEnv(gym.Env):
         else:
             out = ctrl.torques(q, b_hat, None, scaled, gravity=False)
         self.scenario.apply(self._t, self.sim)
-        self.sim.step_clipped(out.tau_nm, self.n_substeps)
+        for _ in range(self.n_substeps):  # one user-port power sample per physics step
+            self.sim.step_clipped(out.tau_nm, 1)
+            self.user_port.sample(phys.user_port_power_w())
         self._t += self.dt
         self._steps += 1
         self._last_action[:] = a
@@ -476,6 +490,7 @@ class MEPaMHapticEnv(gym.Env):
             "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
             "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self.device.device_code,
+            "energy_user_port_j": self.user_port.energy_j, "energy_created_user_port_j": self.user_port.created_j,
         }
         return build_info(self.info_mode, truth, est, common, terms, self.scenario.task_name,
                           self.scenario.profile_name, reasons)

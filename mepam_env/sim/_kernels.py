@@ -99,3 +99,25 @@ def step_state(xpos, xmat, c_local, vel6, site_mat, f_site, t_site, home_c, radi
             flags |= LOOP_OPENED
     ep = math.sqrt((b_hat[0, 0] - xpos[0]) ** 2 + (b_hat[0, 1] - xpos[1]) ** 2 + (b_hat[0, 2] - xpos[2]) ** 2)
     return flags, ep, rotation_angle(rot_hat, xmat)
+
+
+@njit(cache=True)
+def port_power(xpos, vel6, site_pos, site_mat, f_site, t_site):
+    """Power (W) the hand delivers to the device at the handle site: ``-(f . v_s + m . omega)``.
+
+    ``(f, m)`` is the grip wrench on the hand (handle sensors, site frame, torque about the
+    site), so ``-(f, m)`` acts on the device at the site; ``v_s = v + omega x (site - B_1)`` is
+    the site's velocity from MuJoCo's object velocity ``vel6`` = (omega, v of the body origin
+    B_1), F0. Wrench and twist are taken at the same point (the site) in the same frame (F0)."""
+    f0 = site_mat[0, 0] * f_site[0] + site_mat[0, 1] * f_site[1] + site_mat[0, 2] * f_site[2]
+    f1 = site_mat[1, 0] * f_site[0] + site_mat[1, 1] * f_site[1] + site_mat[1, 2] * f_site[2]
+    f2 = site_mat[2, 0] * f_site[0] + site_mat[2, 1] * f_site[1] + site_mat[2, 2] * f_site[2]
+    m0 = site_mat[0, 0] * t_site[0] + site_mat[0, 1] * t_site[1] + site_mat[0, 2] * t_site[2]
+    m1 = site_mat[1, 0] * t_site[0] + site_mat[1, 1] * t_site[1] + site_mat[1, 2] * t_site[2]
+    m2 = site_mat[2, 0] * t_site[0] + site_mat[2, 1] * t_site[1] + site_mat[2, 2] * t_site[2]
+    w0, w1, w2 = vel6[0], vel6[1], vel6[2]
+    rx, ry, rz = site_pos[0] - xpos[0], site_pos[1] - xpos[1], site_pos[2] - xpos[2]
+    v0 = vel6[3] + w1 * rz - w2 * ry
+    v1 = vel6[4] + w2 * rx - w0 * rz
+    v2 = vel6[5] + w0 * ry - w1 * rx
+    return -(f0 * v0 + f1 * v1 + f2 * v2 + m0 * w0 + m1 * w1 + m2 * w2)

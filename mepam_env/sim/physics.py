@@ -60,6 +60,7 @@ class Physics:
         site = m.site("handle").id
         self._xpos, self._xmat = d.xpos[self.platform_id], d.xmat[self.platform_id].reshape(3, 3)
         self._site_mat = d.site_xmat[site].reshape(3, 3)
+        self._site_pos = d.site_xpos[site]
         self._f, self._t = d.sensordata[fa:fa + 3], d.sensordata[ta:ta + 3]
         self._q = d.actuator_length[sel] if contiguous else None
         self._qd = d.actuator_velocity[sel] if contiguous else None
@@ -93,6 +94,14 @@ class Physics:
         out = np.empty(6) if out is None else out
         _k.felt_wrench(self._site_mat, self._f, self._t, out)
         return out
+
+    def user_port_power_w(self) -> float:
+        """Power (W) the hand delivers to the device through the grip (DESIGN.md 8):
+        ``-(f_felt . v_handle + m_felt . omega)``, wrench and twist both at the handle site, F0
+        (the handle is rigid with the platform). Positive: the device absorbs energy from the
+        hand. Read after a physics step it belongs to the state at the start of that step (MuJoCo
+        computes the sensors before integrating), like :meth:`felt_wrench` and the pose."""
+        return _k.port_power(self._xpos, self._object_velocity(), self._site_pos, self._site_mat, self._f, self._t)
 
     def step_state(self, b_hat: np.ndarray, rot_hat: np.ndarray, home_centroid: np.ndarray, radius_m: float,
                    cos_tilt: float, twist_out: np.ndarray, felt_out: np.ndarray, centroid_out: np.ndarray):
