@@ -61,6 +61,7 @@ class Physics:
         self._xpos, self._xmat = d.xpos[self.platform_id], d.xmat[self.platform_id].reshape(3, 3)
         self._site_mat = d.site_xmat[site].reshape(3, 3)
         self._site_pos = d.site_xpos[site]
+        self._site_id, self._site_vel = site, np.zeros(6)
         self._f, self._t = d.sensordata[fa:fa + 3], d.sensordata[ta:ta + 3]
         self._q = d.actuator_length[sel] if contiguous else None
         self._qd = d.actuator_velocity[sel] if contiguous else None
@@ -101,7 +102,9 @@ class Physics:
         (the handle is rigid with the platform). Positive: the device absorbs energy from the
         hand. Read after a physics step it belongs to the state at the start of that step (MuJoCo
         computes the sensors before integrating), like :meth:`felt_wrench` and the pose."""
-        return _k.port_power(self._xpos, self._object_velocity(), self._site_pos, self._site_mat, self._f, self._t)
+        v = self._site_vel  # (omega, v) of the handle site at the site, F0 (mjOBJ_SITE: no lever arm left)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site_id, v, 0)
+        return _k.port_power(self._site_pos, v, self._site_pos, self._site_mat, self._f, self._t)
 
     def step_state(self, b_hat: np.ndarray, rot_hat: np.ndarray, home_centroid: np.ndarray, radius_m: float,
                    cos_tilt: float, twist_out: np.ndarray, felt_out: np.ndarray, centroid_out: np.ndarray):
