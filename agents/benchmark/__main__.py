@@ -28,6 +28,8 @@ MODES: dict[str, tuple[str, str]] = {
                "edge lines extracted from rendered camera images vs the paper's 1-px noise: accuracy, speed"),
     "integrity": ("agents.benchmark.integrity",
                   "corrupted lines and images: estimates returned ok=True with a large error, false alarms"),
+    "zwidth": ("agents.benchmark.zwidth",
+               "Z-width at the user port: largest passive wall K vs B per pose source, controller, hand"),
     "device-errors": ("agents.benchmark.device_errors",
                       "encoder + FK vs vision on non-nominal devices: each error class, typical, worn"),
 }

@@ -299,3 +299,114 @@ def curve(rig: Rig, grid: np.ndarray, b) -> tuple[float, list[dict]]:
 
 __all__ = ["CONTROLLERS", "HANDS", "PROTOCOL", "Protocol", "Rig", "SOURCES", "all_sources", "curve", "evaluate",
            "k_grid", "largest_passive_k"]
+
+
+# ---- command line ----------------------------------------------------------------------
+
+KMAX_HEADERS = ("source", "controller", "hand", f"K_max at B = {DEFAULT_B:g} (N/m)", "K_max at B = K T/2 (N/m)",
+                "evaluations")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, default=results_dir("zwidth"), help=results_help("zwidth"))
+    parser.add_argument("--quick", action="store_true",
+                        help=f"sources {', '.join(QUICK_SOURCES)}, default hand, B = {DEFAULT_B:g} and K T/2, "
+                             "9 K points")
+    parser.add_argument("--sources", nargs="+", default=None, metavar="SOURCE",
+                        help="pose sources (default: all, incl. any other registered in POSE_SOURCES)")
+    parser.add_argument("--controllers", nargs="+", default=None, metavar="CTRL",
+                        help=f"controllers (default: those available of {', '.join(CONTROLLERS)})")
+    parser.add_argument("--hands", nargs="+", default=None, choices=list(HANDS))
+    parser.add_argument("--b-values", nargs="+", type=float, default=None,
+                        help="virtual dampings (N s/m) of the curves (default 0 1 2 5 10 20; quick: 2)")
+    parser.add_argument("--k-points", type=int, default=None, help="K grid points, 100..20,000 N/m (25; quick 9)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from .zwidth_plots import plot_zwidth  # matplotlib only when plotting
+
+    total = R.Stopwatch()
+    out = R.ensure_dir(args.out)
+    srcs = all_sources()
+    sources = list(args.sources or (QUICK_SOURCES if args.quick else srcs))
+    unknown = [s for s in sources if s not in srcs]
+    if unknown:
+        raise SystemExit(f"unknown sources {unknown}; valid: {list(srcs)}")
+    notes = []
+    if "vision_image" in sources and not has_image_extraction():
+        sources.remove("vision_image")
+        notes.append("vision_image skipped: mepam_env.vision.extraction is missing")
+    controllers = list(args.controllers or (["zero", "damping"] if args.quick else available_controllers()))
+    for c in controllers:
+        if c not in available_controllers():
+            raise SystemExit(f"controller {c!r} is not available here; valid: {available_controllers()}")
+    hands = list(args.hands or (["default"] if args.quick else HANDS))
+    b_values = list(args.b_values if args.b_values is not None else ([DEFAULT_B] if args.quick
+                                                                     else [0.0, 1.0, 2.0, 5.0, 10.0, 20.0]))
+    if DEFAULT_B not in b_values:
+        b_values.append(DEFAULT_B)
+    grid = k_grid(args.k_points or (9 if args.quick else 25))
+    print(R.cpu_summary())
+    print(f"zwidth: {len(sources)} sources x {len(controllers)} controllers x {len(hands)} hands; B = "
+          f"{', '.join(f'{b:g}' for b in b_values)} and K T/2; {len(grid)} K points {grid[0]:g}..{grid[-1]:g} N/m")
+    points, kmax_rows, transp = [], [], []
+    for src in sources:
+        slow = src in SLOW_SOURCES
+        for ctrl in controllers:
+            for hand in hands:
+                with R.Stopwatch() as sw:
+                    rig = Rig(srcs[src], ctrl, HANDS[hand])
+                    g = k_grid(9) if slow else grid
+                    row = {"source": src, "controller": ctrl, "hand": hand, "evaluations": 0}
+                    for b in ([DEFAULT_B] if slow else b_values) + ([] if slow else ["KT/2"]):
+                        k, pts = curve(rig, g, b)
+                        row[f"kmax_{b_label(b)}"] = k
+                        row["evaluations"] += len(pts)
+                        points += [{"source": src, "controller": ctrl, "hand": hand, "curve": b_label(b), **p}
+                                   for p in pts]
+                    if CONTROLLERS[ctrl].get("passivity"):
+                        for k in k_grid(5):
+                            p = evaluate(rig, float(k), DEFAULT_B)
+                            transp.append({"source": src, "controller": ctrl, "hand": hand, "K": float(k),
+                                           "force_rmse_n": p["force_rmse_n"], "created_mj": p["created_mj"]})
+                    rig.close()
+                row["cpu_s"] = sw.elapsed_s
+                kmax_rows.append(row)
+                print(f"  {src} / {ctrl} / {hand}: K_max(B={DEFAULT_B:g}) = {row[f'kmax_{b_label(DEFAULT_B)}']:,.0f} N/m"
+                      f", K_max(K T/2) = {row.get('kmax_K T/2', math.nan):,.0f} N/m ({row['evaluations']} points, "
+                      f"{sw.elapsed_s:.1f} s)")
+
+    def fk(x) -> str:
+        if x is None or not math.isfinite(x):
+            return "-"
+        return f"< {grid[0]:g}" if x == 0.0 else (f">= {x:,.0f}" if x >= grid[-1] else f"{x:,.0f}")
+
+    md = R.markdown_table(KMAX_HEADERS, [[r["source"], r["controller"], r["hand"], fk(r[f"kmax_{b_label(DEFAULT_B)}"]),
+                                          fk(r.get("kmax_K T/2", math.nan)), r["evaluations"]] for r in kmax_rows])
+    print("\n## Largest passive K (user-port energy created <= 2 % of F^2/2K, no oscillation)\n")
+    print(md)
+    curve_keys = [k for k in kmax_rows[0] if k.startswith("kmax_")] if kmax_rows else []
+    R.write_text(out / "kmax.md", md)
+    R.write_csv(out / "kmax.csv", ["source", "controller", "hand", "evaluations", "cpu_s"] + curve_keys,
+                [[r["source"], r["controller"], r["hand"], r["evaluations"], r["cpu_s"]]
+                 + [r.get(k, "") for k in curve_keys] for r in kmax_rows])
+    pkeys = ["source", "controller", "hand", "curve", "K", "B", "passive", "created_mj", "tol_mj", "created_tap_mj",
+             "created_ramp_mj", "error_bound_mj", "osc_rms_n", "force_rmse_n", "terminated"]
+    R.write_csv(out / "zwidth.csv", pkeys, [[p.get(k, "") for k in pkeys] for p in points])
+    if transp:
+        tmd = R.markdown_table(("source", "controller", "hand", "K (N/m)", "force RMSE (N)", "created (mJ)"),
+                               [[t["source"], t["controller"], t["hand"], f"{t['K']:,.0f}", f"{t['force_rmse_n']:.3f}",
+                                 f"{t['created_mj']:.4f}"] for t in transp])
+        print("\n## Passivity controllers: transparency (ramp push, B = 2 N s/m)\n")
+        print(tmd)
+        R.write_text(out / "transparency.md", tmd)
+    pngs = plot_zwidth(kmax_rows, b_values, out)
+    R.write_text(out / "run.json", json.dumps({
+        "quick": bool(args.quick), "sources": sources, "controllers": controllers, "hands": hands,
+        "b_values": b_values, "k_grid": list(map(float, grid)), "protocol": asdict(PROTOCOL), "notes": notes,
+        "runtime_s": total.elapsed_s, "cpu": R.cpu_info()}, indent=2, default=str))
+    for n in notes:
+        print(f"- {n}")
+    print(f"- plots: {', '.join(str(p) for p in pngs)}")
+    print(f"- wrote kmax.{{md,csv}}, zwidth.csv, run.json to {out}; total run time {total.elapsed_s:.1f} s")
+    return 0

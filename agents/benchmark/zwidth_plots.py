@@ -1,0 +1,39 @@
+"""Figures of the ``zwidth`` mode (matplotlib, Agg): the largest passive K against B, one curve per
+pose source, one PNG per controller x hand (``zwidth_<controller>_<hand>.png``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def plot_zwidth(rows: list[dict], b_values: list[float], out: Path) -> list[Path]:
+    paths = []
+    groups: dict[tuple, list] = {}
+    for r in rows:
+        groups.setdefault((r["controller"], r["hand"]), []).append(r)
+    bs = sorted(b_values)
+    for (ctrl, hand), rs in groups.items():
+        fig, ax = plt.subplots(figsize=(7, 5))
+        for r in rs:
+            pts = [(b, r.get(f"kmax_{b:g}")) for b in bs if r.get(f"kmax_{b:g}") is not None]
+            if not pts:
+                continue
+            ax.plot([p[0] for p in pts], [max(p[1], 50.0) for p in pts], marker="o", lw=1, label=r["source"])
+        ax.set_yscale("log")
+        ax.set_ylim(50.0, 3e4)
+        ax.set_xlabel("virtual damping B (N s/m)")
+        ax.set_ylabel("largest passive stiffness K (N/m)\n(50 = below the grid's 100)")
+        ax.set_title(f"Z-width at the user port: controller {ctrl}, {hand} hand")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        p = Path(out) / f"zwidth_{ctrl}_{hand}.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+    return paths
