@@ -28,24 +28,31 @@ def _wall(gap_m: float, k: float = 2000.0, b: float = 2.0) -> PlaneWall:
 
 # ---- the integrator ---------------------------------------------------------------------------
 
-def test_trapezoid_meter_is_exact_for_linear_power_and_tracks_the_minimum():
+def test_work_rule_is_the_held_wrench_on_the_next_twist():
+    """E += dt W_j . t_{j+1}: W = -2 N along x on v_j = 1 - 2 t_j gives, after n steps,
+    E_n = -dt sum_{j=1..n} 2 (1 - 2 j dt) = -(2 n dt - 2 dt^2 n (n + 1)); its minimum -0.499 J is at
+    n = 499 and 500 (dt = 1 ms), and E_1000 = +0.002 J. A moment on a spin adds M w n dt."""
     dt = 1e-3
     m = UserPortEnergy(dt)
-    t = np.arange(0, 1001) * dt
-    p = 2.0 - 5.0 * t  # W: E(t) = 2 t - 2.5 t^2, min at the end (t = 1: -0.5 J), max at t = 0.4
-    for x in p:
-        m.sample(x)
+    s = np.zeros(12)
+    for j in range(1001):
+        s[:] = 0.0
+        s[0], s[6] = -2.0, 1.0 - 2.0 * j * dt
+        m.sample(s)
     assert m.samples == 1000
-    assert m.energy_j == pytest.approx(2.0 * 1.0 - 2.5 * 1.0, abs=1e-12)
-    assert m.created_j == pytest.approx(0.5, abs=1e-12)
-    assert m.error_bound_j == pytest.approx(0.5 * dt * 5.0, rel=1e-9)  # sum of dt/2 |dP| = dt/2 * 5 W
+    assert m.energy_j == pytest.approx(-(2.0 - 2.0 * 1e-6 * 1000 * 1001), abs=1e-12)
+    assert m.created_j == pytest.approx(2.0 * 500 * dt - 2.0 * dt * dt * 500 * 501, abs=1e-12)
     m.reset()
     assert (m.energy_j, m.created_j, m.samples) == (0.0, 0.0, 0)
-    m.sample(1.0)
-    m.sample(float("nan"))  # skipped, restarts the rule
-    m.sample(3.0)
-    m.sample(3.0)
-    assert m.energy_j == pytest.approx(3.0 * dt)
+    for j in range(11):
+        s[:] = 0.0
+        s[5], s[11] = 0.5, 3.0  # M_z = 0.5 N m on w_z = 3 rad/s: 1.5 W
+        m.sample(s)
+    assert m.energy_j == pytest.approx(1.5 * 10 * dt, rel=1e-12)
+    assert m.created_j == 0.0
+    s[0] = np.nan
+    m.sample(s)  # skipped: restarts the rule, keeps the total
+    assert m.energy_j == pytest.approx(1.5 * 10 * dt, rel=1e-12)
 
 
 @pytest.mark.parametrize("dt", [0.0, -1e-3, float("nan"), "1e-3"])
@@ -80,6 +87,8 @@ def test_port_power_is_the_same_at_b1_with_the_wrench_moved_there():
         p_ref = -(felt[:3] @ v_b1 + moment_b1 @ w)
         assert np.linalg.norm(w) > 1e-3  # the platform turns: the lever arm matters
         assert ph.user_port_power_w() == pytest.approx(p_ref, rel=1e-9, abs=1e-12)
+        s = ph.user_port_sample(np.zeros(12))  # what the env's meter integrates: (W, t) at the site
+        assert s[:6] @ s[6:] == pytest.approx(p_ref, rel=1e-9, abs=1e-12)
         checked += 1
     assert checked == 5
     env.close()
@@ -108,7 +117,7 @@ def test_quasi_static_push_into_a_wall_stores_half_k_d2():
 
 def test_oracle_ramp_push_creates_no_energy_within_the_rules_bound():
     """The controllers benchmark's ramp push (wall 3 mm down, seed 5) with the exact pose: E stays
-    >= 0 to within the trapezoid's error bound, while the device absorbs the wall's stored energy."""
+    >= 0 (1 uJ, 0.1 % of the ~1 mJ absorbed) while the device absorbs the wall's stored energy."""
     env = MEPaMHapticEnv(pose_source="oracle", task=_wall(0.003), profile="ramp", reset_noise_m=0.002,
                          reset_noise_rad=0.02, episode_length_s=1.5, info_mode="scalars")
     env.reset(seed=5)
@@ -116,7 +125,7 @@ def test_oracle_ramp_push_creates_no_energy_within_the_rules_bound():
         _, _, term, _, info = env.step(np.zeros(6))
         assert not term
     assert isinstance(info["energy_user_port_j"], float) and isinstance(info["energy_created_user_port_j"], float)
-    assert info["energy_created_user_port_j"] <= env.user_port.error_bound_j
+    assert info["energy_created_user_port_j"] <= 1e-6
     assert info["energy_user_port_j"] > 0.5e-3  # about 1.3 mJ absorbed (stored + dissipated)
     env.close()
 

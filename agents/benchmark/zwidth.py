@@ -221,9 +221,9 @@ class Rig:
             if term:
                 terminated = True
                 break
-        bound = env.user_port.error_bound_j
+        bound = env.user_port.rule_gap_j
         return {"t": t[:steps], "felt_n": felt[:steps], "ideal_n": ideal[:steps], "energy_j": energy[:steps],
-                "terminated": terminated, "error_bound_j": bound}
+                "terminated": terminated, "rule_gap_j": bound}
 
     def close(self) -> None:
         self.env.close()
@@ -239,7 +239,7 @@ def evaluate(rig: Rig, k: float, b: float) -> dict:
         e = ep["energy_j"]
         c = float(max(0.0, -e.min())) if len(e) else math.nan
         out[f"created_{name}_mj"] = c * 1e3
-        created, bound, term = max(created, c), max(bound, ep["error_bound_j"]), term or ep["terminated"]
+        created, bound, term = max(created, c), max(bound, ep["rule_gap_j"]), term or ep["terminated"]
         if name == "ramp":
             t_end = p.t_start_s + p.ramp_ramp_s + p.ramp_hold_s
             w = (ep["t"] > t_end - p.osc_window_s) & (ep["t"] <= t_end)
@@ -248,7 +248,7 @@ def evaluate(rig: Rig, k: float, b: float) -> dict:
             push = (ep["t"] >= p.t_start_s) & (ep["t"] <= t_end)
             err = ep["felt_n"][push] - ep["ideal_n"][push]
             out["force_rmse_n"] = float(np.sqrt(np.mean(err ** 2))) if len(err) else math.nan
-    out["created_mj"], out["error_bound_mj"], out["terminated"] = created * 1e3, bound * 1e3, term
+    out["created_mj"], out["rule_gap_mj"], out["terminated"] = created * 1e3, bound * 1e3, term
     out["tol_mj"] = p.energy_tol_j(k) * 1e3
     osc_ok = out.get("osc_rms_n", 0.0) <= p.osc_tol_frac * p.push_force_n(k)
     out["passive"] = bool(created <= p.energy_tol_j(k) and not term and osc_ok)
@@ -391,7 +391,7 @@ def run(args: argparse.Namespace) -> int:
                 [[r["source"], r["controller"], r["hand"], r["evaluations"], r["cpu_s"]]
                  + [r.get(k, "") for k in curve_keys] for r in kmax_rows])
     pkeys = ["source", "controller", "hand", "curve", "K", "B", "passive", "created_mj", "tol_mj", "created_tap_mj",
-             "created_ramp_mj", "error_bound_mj", "osc_rms_n", "force_rmse_n", "terminated"]
+             "created_ramp_mj", "rule_gap_mj", "osc_rms_n", "force_rmse_n", "terminated"]
     R.write_csv(out / "zwidth.csv", pkeys, [[p.get(k, "") for k in pkeys] for p in points])
     if transp:
         tmd = R.markdown_table(("source", "controller", "hand", "K (N/m)", "force RMSE (N)", "created (mJ)"),

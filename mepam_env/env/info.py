@@ -26,7 +26,7 @@ wrench_commanded            both       the wrench the controller rendered: F_d +
                                        the torques realise less)
 energy_user_port_j          both       E(t): energy the device absorbed from the hand so far,
                                        integral of ``-(f_felt . v + m_felt . omega)`` at the
-                                       handle (true motion; trapezoid rule per physics step;
+                                       handle (true motion; the work rule ``W_j . t_{j+1} dt``;
                                        :mod:`mepam_env.env.port_energy`) (J)
 energy_created_user_port_j  both       energy the rendering created so far,
                                        ``max(0, -min_t E(t))`` (J); 0 for a passive loop

@@ -401,7 +401,7 @@ class MEPaMHapticEnv(gym.Env):
         self.scenario.apply(self._t, self.sim)
         for _ in range(self.n_substeps):  # one user-port power sample per physics step
             self.sim.step_clipped(out.tau_nm, 1)
-            self.user_port.sample(phys.user_port_power_w())
+            self.user_port.sample(phys.user_port_sample(self.user_port.sample_buffer))
         self._t += self.dt
         self._steps += 1
         self._last_action[:] = a

@@ -1,63 +1,79 @@
 """Energy at the user port (DESIGN.md section 8): what the device absorbs from the hand.
 
-``E(t) = integral of P dt`` with ``P = -(f_felt . v_handle + m_felt . omega)``
-(:meth:`mepam_env.sim.physics.Physics.user_port_power_w`: the grip wrench on the
-device and the true handle twist, both at the handle site, F0). Starting at rest a
-passive rendering keeps ``E(t) >= 0``; the energy it created is
-``max(0, -min_t E(t))``. It needs no estimated quantity and includes everything the
-loop does (residuals, gates, torque clipping, camera latency).
+``E(t) = integral of W . t dt`` with ``W = -(f_felt, m_felt)`` the wrench the hand puts on
+the device at the handle and ``t = (v, omega)`` the handle's true twist, both at the handle
+site in F0 (:meth:`mepam_env.sim.physics.Physics.user_port_sample`). Starting at rest a
+passive rendering keeps ``E(t) >= 0``; the energy it created is ``max(0, -min_t E(t))``.
+It needs no estimated quantity and includes everything the loop does (residuals, gates,
+torque clipping, camera latency).
 
-Integration: the trapezoid rule over the physics steps (``dt_s``, 1 ms), one sample
-per ``mj_step``. A sample read after a step belongs to the state at the start of
-that step (MuJoCo evaluates the sensors before it integrates), so after control
-step k the total covers ``[0, t_{k-1}]`` over all physics steps, like the felt
-wrench and true pose the env reports. ``error_bound_j`` accumulates
-``dt/2 |P_j - P_{j-1}|``, half the gap between the left and right Riemann sums:
-the trapezoid's error is within it whenever ``P`` is monotone within each step.
+Integration rule: the work the simulation actually does. MuJoCo's (semi-implicit) Euler step
+``j`` applies the force of the state at its start, ``W_j``, and moves the handle by
+``dt t_{j+1}`` (positions are updated with the new velocity), so
+
+    E += dt W_j . t_{j+1}                     (one term per physics step)
+
+This matters: the same-instant products ``W_j . t_j`` (left rule or trapezoid) differ from it
+by about ``dt integral of W . a``, e.g. ``dt m |a|^2``, a numerical "damping" of
+``dt m w^2`` = 0.3 N s/m for the 0.54 kg device at 4 Hz, larger than its physical damping
+(0.22 N s/m): with them a passive free device shows energy created. ``rule_gap_j`` accumulates
+``dt |W_j . (t_{j+1} - t_j)|``, the distance to the left rule (a sensitivity, reported).
+
+A sample read after a step belongs to the state at the start of that step (MuJoCo evaluates
+the sensors before it integrates), so after control step k the total covers the physics steps
+up to ``t_{k-2}``; the lag is the same for every step of the episode.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 
 class UserPortEnergy:
-    """Running user-port energy of one episode (trapezoid rule over physics steps of ``dt_s``).
+    """Running user-port energy of one episode (the work rule above, physics steps of ``dt_s``).
 
-    Attributes (J): ``energy_j`` (E so far), ``created_j`` (``max(0, -min E)``), ``error_bound_j``
-    (module docstring), ``samples`` (physics steps integrated).
+    Attributes (J): ``energy_j`` (E so far), ``created_j`` (``max(0, -min E)``), ``rule_gap_j``
+    (module docstring), ``samples`` (steps integrated).
     """
 
     def __init__(self, dt_s: float) -> None:
         if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError(f"dt_s must be a finite time step > 0 s, got {dt_s!r}")
         self.dt_s = float(dt_s)
+        self.sample_buffer = np.zeros(12)
+        """Scratch (12,) for :meth:`~mepam_env.sim.physics.Physics.user_port_sample`."""
+        self._last = np.zeros(12)
         self.reset()
 
     def reset(self) -> None:
         """Zero the totals (at the episode's start, the device and hand at rest)."""
         self.energy_j = 0.0
         self.min_j = 0.0
-        self.error_bound_j = 0.0
+        self.rule_gap_j = 0.0
         self.samples = 0
-        self._last_w = math.nan
+        self._have_last = False
 
-    def sample(self, power_w: float) -> None:
-        """Add one physics step's power sample (W); the first sample of an episode starts the rule.
-        A non-finite sample (diverged physics) is skipped: the total stays finite."""
-        p = float(power_w)
-        if not math.isfinite(p):
-            self._last_w = math.nan
+    def sample(self, sample12: np.ndarray) -> None:
+        """Add one physics step's sample ``(W (6), t (6))`` (:meth:`Physics.user_port_sample`): the
+        work of the previous sample's wrench over this sample's twist. A non-finite sample
+        (diverged physics) is skipped and restarts the rule, so the total stays finite."""
+        s = sample12
+        if not np.isfinite(s).all():
+            self._have_last = False
             return
-        last = self._last_w
-        self._last_w = p
-        if last != last:  # first sample (or first after a skipped one)
-            return
-        self.samples += 1
-        self.energy_j += 0.5 * self.dt_s * (last + p)
-        self.error_bound_j += 0.5 * self.dt_s * abs(p - last)
-        if self.energy_j < self.min_j:
-            self.min_j = self.energy_j
+        last = self._last
+        if self._have_last:
+            w_now = float(last[:6] @ s[6:])
+            w_left = float(last[:6] @ last[6:])
+            self.energy_j += self.dt_s * w_now
+            self.rule_gap_j += self.dt_s * abs(w_now - w_left)
+            self.samples += 1
+            if self.energy_j < self.min_j:
+                self.min_j = self.energy_j
+        last[:] = s
+        self._have_last = True
 
     @property
     def created_j(self) -> float:

@@ -121,3 +121,14 @@ def port_power(xpos, vel6, site_pos, site_mat, f_site, t_site):
     v1 = vel6[4] + w2 * rx - w0 * rz
     v2 = vel6[5] + w0 * ry - w1 * rx
     return -(f0 * v0 + f1 * v1 + f2 * v2 + m0 * w0 + m1 * w1 + m2 * w2)
+
+
+@njit(cache=True)
+def port_sample(site_mat, f_site, t_site, site_vel6, out):
+    """out (12,) = ``-(f, m)`` of the handle sensors in F0 (the hand's wrench on the device at the
+    site), then the site's ``(v, omega)`` from MuJoCo's site velocity ``site_vel6`` = (omega, v)."""
+    for k in range(3):
+        out[k] = -(site_mat[k, 0] * f_site[0] + site_mat[k, 1] * f_site[1] + site_mat[k, 2] * f_site[2])
+        out[3 + k] = -(site_mat[k, 0] * t_site[0] + site_mat[k, 1] * t_site[1] + site_mat[k, 2] * t_site[2])
+        out[6 + k] = site_vel6[3 + k]
+        out[9 + k] = site_vel6[k]

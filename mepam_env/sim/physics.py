@@ -106,6 +106,16 @@ class Physics:
         mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site_id, v, 0)
         return _k.port_power(self._site_pos, v, self._site_pos, self._site_mat, self._f, self._t)
 
+    def user_port_sample(self, out: np.ndarray) -> np.ndarray:
+        """``out`` (12,) = the wrench the hand puts on the device at the handle site, ``-(f_felt,
+        m_felt)`` (N, N m, F0), then the site's twist ``(v, omega)`` (m/s, rad/s, F0): one sample of
+        the user port (:mod:`mepam_env.env.port_energy` integrates ``W_j . t_{j+1}``). Same instant
+        as :meth:`felt_wrench` (the state at the start of the last physics step)."""
+        v = self._site_vel
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site_id, v, 0)
+        _k.port_sample(self._site_mat, self._f, self._t, v, out)
+        return out
+
     def step_state(self, b_hat: np.ndarray, rot_hat: np.ndarray, home_centroid: np.ndarray, radius_m: float,
                    cos_tilt: float, twist_out: np.ndarray, felt_out: np.ndarray, centroid_out: np.ndarray):
         """The control step's compiled read: true centroid twist, felt wrench and centroid (into
