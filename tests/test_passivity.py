@@ -168,3 +168,36 @@ def test_gated_residual_off_contact_counts_nowhere():
     assert np.allclose(rec_u.wrenches_commanded[:, :3], [2.0, 0.0, -1.0], atol=0)
     assert abs(rec_u.energy_user_port_j[-1] - rec_0.energy_user_port_j[-1]) > 1e-5
     assert math.isnan(commanded_wrench(rec_u.wrenches_commanded, "torque")[0, 0])
+
+
+# ---- the Z-width boundary against theory --------------------------------------------------------
+
+def test_oracle_boundary_matches_the_one_sample_delay_theory():
+    """Largest passive K of the oracle source at B = 2 and 10 N s/m (cyclic-contact protocol,
+    docs/zwidth.md) against K_th = (b + B) / d with b from the model's joint dampings and d the
+    measured read lag (1 physics step). The measured bracket [K_max, next grid point) (ratio 1.25)
+    must hold K_th to within 15 % model uncertainty: +7 % detection slack (2 % of the stored energy
+    over 5.2 cycles), <1 % from b's change over the 0-3 mm depth, <1 % from the low-frequency
+    approximation (w d < 0.13), the rest for the unmodelled multi-dof coupling and solver damping.
+    A 1.5 T delay (1,477 / 6,811 N/m) or the T/2 rule (4,432 / 20,432 N/m) falls outside."""
+    from agents.benchmark.zwidth import HANDS, SOURCES, Protocol, Rig, curve, k_grid
+    from agents.benchmark.zwidth_theory import kmax_theory, physical_damping_ns_per_m, read_lag_steps
+    from mepam_env.kinematics.home import home_pose
+
+    rig = Rig(SOURCES["oracle"], "zero", HANDS["default"], Protocol(gap_m=0.0, episode_names=("cycle",)))
+    env = rig.env
+    b = physical_damping_ns_per_m(env.sim, home_pose(env.params))
+    assert 0.15 < b < 0.3  # 0.216 N s/m: 1e-3 N m s/rad per motor through J
+    env.reset(seed=0, options={"profile": make_profile("sine", force_n=(0.0, 0.0, 1.0), frequency_hz=4.0)})
+    for _ in range(100):
+        env.step(np.zeros(6))
+    lag = read_lag_steps(env)
+    assert lag == pytest.approx(1.0, abs=0.02)
+    grid = k_grid(25)
+    for b_virtual in (2.0, 10.0):
+        k_max, pts = curve(rig, grid, b_virtual)
+        i = int(np.searchsorted(grid, k_max))
+        assert 0 < i < len(grid) - 1  # bracketed inside the grid
+        k_th = kmax_theory(b, b_virtual, lag * env.model.opt.timestep)
+        assert k_max / 1.15 <= k_th <= grid[i + 1] * 1.15, (b_virtual, k_max, grid[i + 1], k_th)
+    rig.close()
