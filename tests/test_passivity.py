@@ -201,3 +201,25 @@ def test_oracle_boundary_matches_the_one_sample_delay_theory():
         k_th = kmax_theory(b, b_virtual, lag * env.model.opt.timestep)
         assert k_max / 1.15 <= k_th <= grid[i + 1] * 1.15, (b_virtual, k_max, grid[i + 1], k_th)
     rig.close()
+
+
+def test_centroid_twist_is_the_handle_sites_velocity():
+    """The true centroid twist (Physics.centroid_twist, used for the ideal wrench and the state
+    observation) against MuJoCo's own velocity of the handle site, which sits at the centroid:
+    with the centre-of-mass velocity taken for B_1's the lever arm was counted twice."""
+    env = MEPaMHapticEnv(pose_source="oracle", profile=make_profile("sine", force_n=(1.0, 0.5, 2.0),
+                                                                    moment_nm=(0.05, -0.03, 0.02), frequency_hz=3.0),
+                         task=_wall(0.05), reset_noise_m=0.0, reset_noise_rad=0.0)
+    env.reset(seed=0)
+    m, d, ph = env.model, env.data, env.physics
+    site = m.site("handle").id
+    for _ in range(120):
+        env.step(np.zeros(6))
+    assert np.allclose(d.site_xpos[site], ph.true_pose().centroid(env.params), atol=1e-9)
+    ref = np.zeros(6)
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, ref, 0)
+    tw = ph.centroid_twist()
+    assert np.linalg.norm(ref[:3]) * 0.058 > 1e-4  # omega x (c - B_1) is well above the tolerance
+    assert np.allclose(tw[3:], ref[:3], atol=1e-12)
+    assert np.allclose(tw[:3], ref[3:], atol=1e-9)
+    env.close()

@@ -79,7 +79,9 @@ class Physics:
     true_pose = platform_pose
 
     def _object_velocity(self) -> np.ndarray:
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self.platform_id, self._vel, 0)
+        """(omega, v of the body frame's origin B_1), F0: ``mjOBJ_XBODY`` (``mjOBJ_BODY`` would give
+        the velocity at the centre of mass, which is the centroid, not B_1)."""
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_XBODY, self.platform_id, self._vel, 0)
         return self._vel
 
     def centroid_twist(self, out: np.ndarray | None = None) -> np.ndarray:
