@@ -10,19 +10,19 @@ Standard protocol (:class:`Protocol`, one point = one (K, B) pair, two episodes)
 A floor (:class:`~mepam_env.haptics.PlaneWall`, normal +z, stiffness K, damping B) ``gap_m``
 (1 mm) below the start centroid (home pose, no reset noise, seed 0); zero residual unless the
 controller says otherwise; the scripted hand (:class:`~mepam_env.haptics.profiles.PushIntoWall`,
-down):
+down) pushes with ``F = min(3 N, K x 3 mm)`` (soft walls are not pushed deeper than 3 mm):
 
-* **tap**: 0 -> 3 N in 20 ms from t = 0.05 s, held 0.15 s, released; 0.6 s episode (a fast
+* **tap**: 0 -> F in 20 ms from t = 0.05 s, held 0.15 s, released; 0.6 s episode (a fast
   contact that rings and a release that returns the stored energy);
-* **ramp push**: 0 -> 3 N over 0.3 s from t = 0.05 s, held 0.35 s, released; 1.0 s episode.
+* **ramp push**: 0 -> F over 0.3 s from t = 0.05 s, held 0.35 s, released; 1.0 s episode.
 
 Passive = in both episodes (a) the energy created at the user port,
-``max(0, -min_t E(t))`` of ``info["energy_user_port_j"]``, is at most ``energy_tol_j``
-(10 uJ: above the integration rule's error bound, which the table reports, and two orders
-below the energy a 3 N push stores in the stiffest wall, ``F^2 / 2K`` = 225 uJ at 20 kN/m),
-(b) no sustained oscillation: the RMS of the felt normal force about its mean over the last
-``osc_window_s`` (0.1 s) of the ramp push's hold is at most ``osc_tol_n`` (5 % of the push,
-0.15 N), and (c) the episode was not terminated. Oscillation RMS and energy are reported.
+``max(0, -min_t E(t))`` of ``info["energy_user_port_j"]``, is at most 2 % of the energy the push
+stores, ``F^2 / 2K`` (at least 1 uJ; 4.5 uJ at 20 kN/m, 9 uJ at 100 N/m), (b) no sustained
+oscillation: the RMS of the felt normal force about its mean over the last ``osc_window_s``
+(0.1 s) of the ramp push's hold is at most 5 % of F, and (c) the episode was not terminated.
+Oscillation RMS and energy are reported. The theory check (``tests/test_passivity.py``,
+:mod:`.zwidth_theory`) uses a third episode, ``cycle`` (see :meth:`Protocol.episodes`).
 
 Sweep: K on a log grid from 100 to 20,000 N/m (``--k-points``, 25 points: ratio 1.25 between
 neighbours; ``--quick`` 9 points, ratio 1.94), searched by bisection on the grid index (the
@@ -45,6 +45,7 @@ import inspect
 import json
 import math
 import os
+import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -80,7 +81,7 @@ SOURCES: dict[str, dict] = {
 """Label -> env kwargs; any other name registered in ``POSE_SOURCES`` is added as ``{pose_source: name}``."""
 SLOW_SOURCES = ("vision_image",)
 """Rendered frames + extraction (~30 steps/s): the B = default curve only, 9 K points."""
-QUICK_SOURCES = ("oracle", "encoder", "vision none", "vision paper", "vision gauss 0.3")
+QUICK_SOURCES = ("oracle", "encoder", "vision paper", "vision gauss 0.3")
 
 
 def all_sources() -> dict[str, dict]:
@@ -354,6 +355,7 @@ def run(args: argparse.Namespace) -> int:
         slow = src in SLOW_SOURCES
         for ctrl in controllers:
             for hand in hands:
+                cpu0 = time.process_time()
                 with R.Stopwatch() as sw:
                     rig = Rig(srcs[src], ctrl, HANDS[hand])
                     g = k_grid(9) if slow else grid
@@ -370,11 +372,11 @@ def run(args: argparse.Namespace) -> int:
                             transp.append({"source": src, "controller": ctrl, "hand": hand, "K": float(k),
                                            "force_rmse_n": p["force_rmse_n"], "created_mj": p["created_mj"]})
                     rig.close()
-                row["cpu_s"] = sw.elapsed_s
+                row["cpu_s"] = time.process_time() - cpu0
                 kmax_rows.append(row)
                 print(f"  {src} / {ctrl} / {hand}: K_max(B={DEFAULT_B:g}) = {row[f'kmax_{b_label(DEFAULT_B)}']:,.0f} N/m"
                       f", K_max(K T/2) = {row.get('kmax_K T/2', math.nan):,.0f} N/m ({row['evaluations']} points, "
-                      f"{sw.elapsed_s:.1f} s)")
+                      f"{row['cpu_s']:.1f} s CPU, {sw.elapsed_s:.1f} s wall)")
 
     def fk(x) -> str:
         if x is None or not math.isfinite(x):
@@ -404,9 +406,10 @@ def run(args: argparse.Namespace) -> int:
     R.write_text(out / "run.json", json.dumps({
         "quick": bool(args.quick), "sources": sources, "controllers": controllers, "hands": hands,
         "b_values": b_values, "k_grid": list(map(float, grid)), "protocol": asdict(PROTOCOL), "notes": notes,
-        "runtime_s": total.elapsed_s, "cpu": R.cpu_info()}, indent=2, default=str))
+        "runtime_s": total.elapsed_s, "cpu_time_s": time.process_time(), "cpu": R.cpu_info()}, indent=2, default=str))
     for n in notes:
         print(f"- {n}")
     print(f"- plots: {', '.join(str(p) for p in pngs)}")
-    print(f"- wrote kmax.{{md,csv}}, zwidth.csv, run.json to {out}; total run time {total.elapsed_s:.1f} s")
+    print(f"- wrote kmax.{{md,csv}}, zwidth.csv, run.json to {out}; total run time {total.elapsed_s:.1f} s wall, "
+          f"{time.process_time():.1f} s CPU")
     return 0
