@@ -171,7 +171,17 @@ def run(args: argparse.Namespace) -> int:
     print(rp_md)
     R.write_text(out / "ramp_push.md", rp_md)
     R.write_csv(out / "ramp_push.csv", rp_h, rp_rows)
-    pngs = plot_zwidth(kmax_rows, b_values, out)
+    from mepam_env.kinematics.home import home_pose
+    from mepam_env.sim import MEPaMSim
+
+    from .zwidth_theory import physical_damping_ns_per_m
+
+    sim = MEPaMSim()
+    b_dev = physical_damping_ns_per_m(sim, home_pose(sim.params))
+    sim.close()
+    print(f"- theory (zero residual, exact pose): K_max = (b + B) / T with the model's b = {b_dev:.3f} N s/m "
+          f"(docs/zwidth.md): {(b_dev + DEFAULT_B) / 1e-3:,.0f} N/m at B = {DEFAULT_B:g} N s/m")
+    pngs = plot_zwidth(kmax_rows, b_values, out, b_dev)
     R.write_text(out / "run.json", json.dumps({
         "quick": bool(args.quick), "sources": sources, "controllers": controllers, "hands": hands,
         "b_values": b_values, "k_grid": list(map(float, grid)), "protocol": asdict(PROTOCOL), "notes": notes,

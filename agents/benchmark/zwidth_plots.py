@@ -11,7 +11,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
-def plot_zwidth(rows: list[dict], b_values: list[float], out: Path) -> list[Path]:
+def plot_zwidth(rows: list[dict], b_values: list[float], out: Path, b_device_ns_per_m: float | None = None,
+                delay_s: float = 1e-3) -> list[Path]:
+    """One PNG per controller x hand; with ``b_device_ns_per_m`` also the theory ``(b + B) / d``
+    of :mod:`.zwidth_theory` (zero residual, exact pose) as a dashed line."""
+    import numpy as np
+
     paths = []
     groups: dict[tuple, list] = {}
     for r in rows:
@@ -24,6 +29,11 @@ def plot_zwidth(rows: list[dict], b_values: list[float], out: Path) -> list[Path
             if not pts:
                 continue
             ax.plot([p[0] for p in pts], [max(p[1], 50.0) for p in pts], marker="o", lw=1, label=r["source"])
+        if b_device_ns_per_m is not None and ctrl == "zero":
+            bb = np.linspace(0.0, 20.0, 41)
+            ax.plot(bb, (b_device_ns_per_m + bb) / delay_s, "k--", lw=1,
+                    label=f"theory (b + B) / T, b = {b_device_ns_per_m:.2f} N s/m")
+        ax.set_xlim(-0.5, 20.5)
         ax.set_yscale("log")
         ax.set_ylim(50.0, 3e4)
         ax.set_xlabel("virtual damping B (N s/m)")
