@@ -176,7 +176,7 @@ def test_oracle_boundary_matches_the_one_sample_delay_theory():
     """Largest passive K of the oracle source at B = 2 and 10 N s/m (cyclic-contact protocol,
     docs/zwidth.md) against K_th = (b + B) / d with b from the model's joint dampings and d the
     measured read lag (1 physics step). The measured bracket [K_max, next grid point) (ratio 1.25)
-    must hold K_th to within 15 % model uncertainty: +7 % detection slack (2 % of the stored energy
+    must hold K_th to within 15 % model uncertainty: +11 % detection slack (2 % of the stored energy
     over 5.2 cycles), <1 % from b's change over the 0-3 mm depth, <1 % from the low-frequency
     approximation (w d < 0.13), the rest for the unmodelled multi-dof coupling and solver damping.
     A 1.5 T delay (1,477 / 6,811 N/m) or the T/2 rule (4,432 / 20,432 N/m) falls outside."""
