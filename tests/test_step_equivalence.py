@@ -68,7 +68,9 @@ class ReferenceEnv(MEPaMHapticEnv):
         else:
             out = ctrl.torques(q, b_hat, None, scaled, gravity=False)
         self.scenario.apply(self._t, self.sim)
-        self.sim.step_clipped(out.tau_nm, self.n_substeps)
+        for _ in range(self.n_substeps):  # the user-port energy samples every physics step (port_energy.py)
+            self.sim.step_clipped(out.tau_nm, 1)
+            self.user_port.sample(phys.user_port_sample(self.user_port.sample_buffer))
         self._t += self.dt
         self._steps += 1
         self._last_action[:] = a
@@ -129,6 +131,7 @@ class ReferenceEnv(MEPaMHapticEnv):
             "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
             "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self.device.device_code,
+            "energy_user_port_j": self.user_port.energy_j, "energy_created_user_port_j": self.user_port.created_j,
         }
         return build_info(self.info_mode, truth, est, common, terms, self.scenario.task_name,
                           self.scenario.profile_name, reasons)

@@ -533,9 +533,9 @@ class MEPaMHapticEnv(gym.Env):
             "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
             "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self._device_code,
+            "energy_user_port_j": self.user_port.energy_j, "energy_created_user_port_j": self.user_port.created_j,
             "reward_transparency": rt, "reward_action": ra, "force_error_n": fe, "moment_error_nm": me,
             "reward": rt + ra, "termination_code": termination_code(reasons) if reasons else 0,
-            "energy_user_port_j": self.user_port.energy_j, "energy_created_user_port_j": self.user_port.created_j,
         }
         if self.info_mode == "full":
             info["pose_true"], info["pose_estimate"] = truth, est
