@@ -29,6 +29,7 @@ from ._kernels import (RESIDUAL, TORQUE, WRENCH, as_action_array, clip_action, c
 from .arguments import ACTION_MODES, check_arguments
 from .device_hook import DeviceModel
 from .info import PROFILE_CODES, TASK_CODES, ZERO_TERMS, build_info, name_code, termination_code
+from .port_energy import UserPortEnergy
 from .rendering import AVAILABLE_RENDER_MODES, Renderer
 from .rewards import RewardConfig
 from .task import TRAIN_PROFILES, Scenario, parse_reset_options, with_user_arm
@@ -90,7 +91,10 @@ class MEPaMHapticEnv(gym.Env):
     simulation, ``ideal`` the virtual environment at the true pose. Every term is
     in ``info``, with the poses, estimation errors, the desired, commanded, ideal
     and felt wrenches, torques, saturation, clipped action entries, task, profile
-    and termination: the table is in :mod:`mepam_env.env.info`
+    and termination, and the energy at the user port (``energy_user_port_j``: what the
+    device absorbed from the hand, from the grip wrench and the true handle motion;
+    ``energy_created_user_port_j = max(0, -min E)``, 0 for a passive rendering; DESIGN.md
+    section 8): the table is in :mod:`mepam_env.env.info`
     (``info_mode="scalars"``: numbers and arrays only, for vector envs).
 
     Reward scale per profile: the transparency term is a squared force error in
@@ -181,6 +185,7 @@ class MEPaMHapticEnv(gym.Env):
     * v0: initial release. Later additions that change no result: registered with
       ``max_episode_steps=2000``; ``reset(options=...)``; ``info_mode``;
       ``info["wrench_commanded"]``, ``info["action_clipped"]`` and the integer codes;
+      ``info["energy_user_port_j"]`` and ``info["energy_created_user_port_j"]``;
       render modes ``depth_array``, ``rgb_array_list`` and ``human``, ``render_every``
       and ``camera_name``; ``unwrapped.model``, ``.data``, ``.dt``; actions that are not
       6 real numbers raise ``TypeError``.
@@ -245,6 +250,7 @@ class MEPaMHapticEnv(gym.Env):
         if n_sub < 1 or abs(n_sub * dt_phys * control_hz - 1) > 1e-9:
             raise ValueError(f"control_hz must divide the physics rate {1 / dt_phys:g} Hz, got {control_hz!r}")
         self.n_substeps, self.dt = n_sub, n_sub * dt_phys
+        self.user_port = UserPortEnergy(dt_phys)  # energy the device absorbs from the hand (port_energy.py)
         self.render_every = int(render_every)
         fps = 1.0 / (self.dt * self.render_every)
         self.metadata = {**self.metadata, "render_fps": int(round(fps)) if abs(fps - round(fps)) < 1e-9 else fps}
@@ -318,6 +324,11 @@ class MEPaMHapticEnv(gym.Env):
         return self.sim.data
 
     @property
+    def wrench_commanded(self) -> np.ndarray:
+        """Copy of the last step's ``info["wrench_commanded"]`` (N, N m), for frame callbacks."""
+        return self._wrench_commanded.copy()
+
+    @property
     def action_scale(self) -> np.ndarray:
         """Copy of the (6,) action scale: residual / wrench modes N (force 0:3), N m (moment 3:6); torque mode N m."""
         return self._action_scale.copy()
@@ -358,6 +369,7 @@ class MEPaMHapticEnv(gym.Env):
         self._last_action[:] = 0.0
         self._wrench_desired[:] = 0.0
         self._wrench_commanded[:] = 0.0
+        self.user_port.reset()
         self.controller.twist_hat[:] = 0.0
         self.scenario.reset(rng, self.physics, q0, start.vertices(self.params), opts.get("task"), opts.get("profile"))
         self._compile_venv()
@@ -433,7 +445,9 @@ class MEPaMHapticEnv(gym.Env):
         if pc is not None:
             pc.record(q, out.tau_nm, ctrl.gravity if self._mode_code != TORQUE else None)
         self.scenario.apply(self._t, self.sim)
-        self.sim.step_clipped(out.tau_nm, self.n_substeps)
+        for _ in range(self.n_substeps):  # one user-port power sample per physics step
+            self.sim.step_clipped(out.tau_nm, 1)
+            self.user_port.sample(phys.user_port_sample(self.user_port.sample_buffer))
         self._t += self.dt
         self._steps += 1
         if self._renders_on_step:
@@ -536,6 +550,7 @@ class MEPaMHapticEnv(gym.Env):
             "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
             "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self._device_code,
+            "energy_user_port_j": self.user_port.energy_j, "energy_created_user_port_j": self.user_port.created_j,
             "passivity_damping": pc.alpha_ns_per_m if pc is not None else 0.0,
             "passivity_energy_j": pc.energy_j if pc is not None else 0.0,
             "reward_transparency": rt, "reward_action": ra, "force_error_n": fe, "moment_error_nm": me,

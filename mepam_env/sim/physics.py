@@ -60,6 +60,8 @@ class Physics:
         site = m.site("handle").id
         self._xpos, self._xmat = d.xpos[self.platform_id], d.xmat[self.platform_id].reshape(3, 3)
         self._site_mat = d.site_xmat[site].reshape(3, 3)
+        self._site_pos = d.site_xpos[site]
+        self._site_id, self._site_vel = site, np.zeros(6)
         self._f, self._t = d.sensordata[fa:fa + 3], d.sensordata[ta:ta + 3]
         self._q = d.actuator_length[sel] if contiguous else None
         self._qd = d.actuator_velocity[sel] if contiguous else None
@@ -77,7 +79,9 @@ class Physics:
     true_pose = platform_pose
 
     def _object_velocity(self) -> np.ndarray:
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self.platform_id, self._vel, 0)
+        """(omega, v of the body frame's origin B_1), F0: ``mjOBJ_XBODY`` (``mjOBJ_BODY`` would give
+        the velocity at the centre of mass, which is the centroid, not B_1)."""
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_XBODY, self.platform_id, self._vel, 0)
         return self._vel
 
     def centroid_twist(self, out: np.ndarray | None = None) -> np.ndarray:
@@ -92,6 +96,26 @@ class Physics:
         the wrench the hand puts on the platform."""
         out = np.empty(6) if out is None else out
         _k.felt_wrench(self._site_mat, self._f, self._t, out)
+        return out
+
+    def user_port_power_w(self) -> float:
+        """Power (W) the hand delivers to the device through the grip (DESIGN.md 8):
+        ``-(f_felt . v_handle + m_felt . omega)``, wrench and twist both at the handle site, F0
+        (the handle is rigid with the platform). Positive: the device absorbs energy from the
+        hand. Read after a physics step it belongs to the state at the start of that step (MuJoCo
+        computes the sensors before integrating), like :meth:`felt_wrench` and the pose."""
+        v = self._site_vel  # (omega, v) of the handle site at the site, F0 (mjOBJ_SITE: no lever arm left)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site_id, v, 0)
+        return _k.port_power(self._site_pos, v, self._site_pos, self._site_mat, self._f, self._t)
+
+    def user_port_sample(self, out: np.ndarray) -> np.ndarray:
+        """``out`` (12,) = the wrench the hand puts on the device at the handle site, ``-(f_felt,
+        m_felt)`` (N, N m, F0), then the site's twist ``(v, omega)`` (m/s, rad/s, F0): one sample of
+        the user port (:mod:`mepam_env.env.port_energy` integrates ``W_j . t_{j+1}``). Same instant
+        as :meth:`felt_wrench` (the state at the start of the last physics step)."""
+        v = self._site_vel
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site_id, v, 0)
+        _k.port_sample(self._site_mat, self._f, self._t, v, out)
         return out
 
     def step_state(self, b_hat: np.ndarray, rot_hat: np.ndarray, home_centroid: np.ndarray, radius_m: float,
