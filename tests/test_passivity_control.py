@@ -3,8 +3,8 @@
 Reference values are computed independently of the code under test: the observer against the
 actuator work integrated from MuJoCo's own actuator forces and velocities; the user-port energy
 from the simulated grip wrench and the true handle twist; the predictors against the true pose
-of a scripted motion; ``passivity_control="none"`` against fingerprints recorded with main's code
-before the passivity controller existed (commit 9dd66a2).
+of a scripted motion. That ``passivity_control="none"`` is the step without the controller is checked in
+``tests/test_step_equivalence.py`` (against the unoptimised reference step, in every action mode).
 """
 
 from __future__ import annotations
@@ -77,46 +77,6 @@ def test_benchmark_controllers_select_the_passivity_controller_through_env_kwarg
     env.close()
     with pytest.raises(ValueError, match="controller must be one of"):
         controller_env_kwargs("pid")
-
-
-# ---- "none" is today's step ---------------------------------------------------------------------
-
-GOLDEN = {  # (last step index, sum of torques, qpos[:6] at the end, last felt wrench): main @ 9dd66a2
-    "oracle": (299, [81.40871363108758, -49.98514878151769, 66.83543483219569, -56.38257229045235,
-                     84.56849029865533, -26.68449323174818],
-               [2.9132958003627034, 0.212448107646459, 2.7008489008517356, 0.15941978314716482, 2.906216857166272,
-                -0.011373418739977147]),
-    "encoder/wrench": (299, [69.61699875761384, -34.2604997380588, 67.47578237912336, -54.42652178101536,
-                             109.56183363828221, -48.3632433770732],
-                       [2.9779213021597317, 0.26544147875684887, 2.712480698576328, 0.15108795477300377,
-                        2.945106330770921, -0.04033744538599039]),
-    "oracle/torque": (131, [10.446680747678435, -3.496042846240015, -2.121659422710719, 16.196072684195045,
-                            -27.417336295621073, -22.308260738807636],
-                      [2.9308460930170277, -0.083777441422129, 3.014607474389657, 0.13711149672284506,
-                       3.4336717247743826, 0.6715101288865721]),
-}
-GOLDEN_KW = {"oracle": dict(pose_source="oracle"), "encoder/wrench": dict(pose_source="encoder", action_mode="wrench"),
-             "oracle/torque": dict(pose_source="oracle", action_mode="torque")}
-
-
-@pytest.mark.parametrize("case", list(GOLDEN))
-def test_none_is_bit_for_bit_the_step_before_the_passivity_controller(case):
-    env = MEPaMHapticEnv(task="wall", profile="ramp", episode_length_s=0.3, passivity_control="none",
-                         **GOLDEN_KW[case])
-    env.reset(seed=7)
-    rng = np.random.default_rng(3)
-    acc = np.zeros(6)
-    for k in range(300):
-        _, _, te, tr, info = env.step(rng.uniform(-1, 1, 6))
-        acc += info["torques"]
-        if te or tr:
-            break
-    last, tau_sum, qpos = GOLDEN[case]
-    assert k == last
-    assert acc.tolist() == tau_sum  # exact: the same floating-point operations
-    assert env.unwrapped.data.qpos.tolist()[:6] == qpos
-    assert info["passivity_damping"] == 0.0 and info["passivity_energy_j"] == 0.0
-    env.close()
 
 
 # ---- the observer --------------------------------------------------------------------------------
