@@ -15,7 +15,10 @@ At reset the device goes into the simulation in place (``sim.device.apply_device
 no MjSpec rebuild), the vision sources observe the true legs through the true camera
 (``device.TrueLineModel``), and :meth:`read` turns true motor angles into encoder readings
 (true offsets, 14-bit quantisation). The controller, the gravity model and every estimator
-keep the nominal ``params`` and camera.
+keep the nominal ``params`` and camera; the estimators' integrity gate adds the model-error std
+``device.gate_model.model_sigma_px`` of the DECLARED errors (the preset or DeviceErrors; for a
+TrueDevice, or a ``reset(options={"device": ...})``, the ``errors`` it was drawn from; zero for
+"none" and for a hand-built TrueDevice).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import numpy as np
 
 from .. import validation as _v
 from ..device import DeviceErrors, Encoders, TrueDevice, TrueLineModel, as_device_errors
+from ..device.gate_model import declared_errors, model_sigma_px
 from ..params import MEPaMParams
 from ..sim.device import apply_device
 from ..vision.camera import PinholeCamera
@@ -83,12 +87,16 @@ class DeviceModel:
             apply_device(sim, dev, self.camera)
             self.device = dev
             self.encoders = Encoders(dev, sim)
-            self._hook_source(source, dev)
+            declared = self.errors if override is None and self.errors is not None else declared_errors(dev)
+            self._hook_source(source, dev, declared)
 
-    def _hook_source(self, source, dev: TrueDevice) -> None:
+    def _hook_source(self, source, dev: TrueDevice, declared: DeviceErrors | None) -> None:
         for s in (source, getattr(source, "inner", None)):
             if s is not None and hasattr(s, "line_model"):
                 s.line_model = TrueLineModel(dev, s.noise)
+            est = getattr(s, "estimator", None)
+            if est is not None:  # the gate's model-error term, from the declared magnitudes (device.gate_model)
+                est.model_sigma_px = model_sigma_px(declared, est.camera)
 
     def read(self, q_true: np.ndarray) -> np.ndarray:
         """Encoder readings of the true motor angles (``q_true`` itself for the nominal device)."""

@@ -87,6 +87,16 @@ def check_line_sigma(line_sigma_px) -> float | None:
     return s
 
 
+def check_model_sigma(model_sigma_px) -> float:
+    """``model_sigma_px`` as a float (>= 0, finite); ValueError naming it otherwise."""
+    if isinstance(model_sigma_px, bool) or not isinstance(model_sigma_px, (int, float, np.integer, np.floating)):
+        raise ValueError(f"model_sigma_px must be a number >= 0 (px), got {type(model_sigma_px).__name__}")
+    s = float(model_sigma_px)
+    if not (math.isfinite(s) and s >= 0.0):
+        raise ValueError(f"model_sigma_px must be a finite number >= 0 (px), got {model_sigma_px!r}")
+    return s
+
+
 def as_lines(lines) -> np.ndarray:
     """Lines as a C-contiguous float64 (3, 2, 3) array (leg, edge, (a, b, c)); ValueError otherwise."""
     try:
@@ -107,12 +117,16 @@ class LineEstimator:
     then its integrity test.
 
     Integrity: an estimate is OK only when (1) its assembly mode has the platform normal k up and
-    (2) the edges reprojected from it match the measured lines: ``chi2 = sum r^2 / line_sigma_px^2``
+    (2) the edges reprojected from it match the measured lines:
+    ``chi2 = sum r^2 / (line_sigma_px^2 + model_sigma_px^2)``
     over the distances r (px) of the predicted visible segments' end points to the measured lines
     (``_integrity_kernels``) is at most the chi-square quantile ``1 - GATE_ALPHA`` for its residual
     count. ``line_sigma_px`` is the std (px) of a measured line's offset at the ends of the leg's
     visible edge: 0.5 (default) covers the none, paper and gaussian <= 1 px models; give the
     noise model's value (``line_sigma_for_noise``) or None to turn the gate off.
+    ``model_sigma_px`` (>= 0, default 0) is the std the device's own errors add (a real camera and
+    legs are not the nominal model: ``mepam_env.device.gate_model.model_sigma_px`` from the declared
+    ``DeviceErrors``); 0 keeps the nominal gate bit-for-bit.
 
     Attributes (overwritten by each :meth:`estimate`; copy them to keep them):
         vertices: (3, 3) B_i of the chosen assembly mode (F0, m); rotation (3, 3).
@@ -123,8 +137,9 @@ class LineEstimator:
     """
 
     def __init__(self, camera: PinholeCamera | None = None, params: MEPaMParams | None = None,
-                 line_sigma_px: float | None = DEFAULT_LINE_SIGMA_PX) -> None:
+                 line_sigma_px: float | None = DEFAULT_LINE_SIGMA_PX, model_sigma_px: float = 0.0) -> None:
         self.line_sigma_px = check_line_sigma(line_sigma_px)
+        self.model_sigma_px = check_model_sigma(model_sigma_px)
         self.chi2 = math.nan
         self.chi2_threshold = math.nan
         self.n_residuals = 0
@@ -141,6 +156,15 @@ class LineEstimator:
         self.n_modes = 0
 
     @property
+    def residuals_px(self) -> np.ndarray:
+        """The last integrity test's residuals (px), a read-only view of ``n_residuals`` entries
+        (per leg, edge and segment end; empty when not tested)."""
+        v = self._r[:self.n_residuals] if self.n_residuals else self._r[:0]
+        v = v.view()
+        v.flags.writeable = False
+        return v
+
+    @property
     def ok(self) -> bool:
         return self.status == CFK.OK
 
@@ -148,7 +172,8 @@ class LineEstimator:
     def reason(self) -> str:
         if self.status == INCONSISTENT:
             return (f"inconsistent lines: chi2 = {self.chi2:.3g} > {self.chi2_threshold:.3g} "
-                    f"({self.n_residuals} residuals, line_sigma_px = {self.line_sigma_px:g})")
+                    f"({self.n_residuals} residuals, line_sigma_px = {self.line_sigma_px:g}"
+                    + (f", model_sigma_px = {self.model_sigma_px:g})" if self.model_sigma_px else ")"))
         return STATUS_TEXT[self.status]
 
     def estimate(self, lines, near_vertices: np.ndarray | None = None) -> int:
@@ -182,7 +207,10 @@ class LineEstimator:
         if n <= 6:
             return UNVERIFIABLE
         self.n_residuals = int(n)
-        self.chi2 = float(self._r @ self._r) / (self.line_sigma_px * self.line_sigma_px)
+        var = self.line_sigma_px * self.line_sigma_px
+        if self.model_sigma_px:  # 0 (the nominal device): the variance and chi2 are bit-for-bit those of before
+            var += self.model_sigma_px * self.model_sigma_px
+        self.chi2 = float(self._r @ self._r) / var
         self.chi2_threshold = chi2_threshold(int(n))
         return CFK.OK if self.chi2 <= self.chi2_threshold else INCONSISTENT
 
