@@ -26,7 +26,7 @@ in the camera's continuous pixel coordinates (pixel centres at +0.5),
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -64,6 +64,8 @@ class ExtractionSettings:
         max_rms_px: largest RMS fit residual for an edge (and a leg-end fit) to be found.
         known_direction: constrain each edge to pass through its leg's vanishing point
             (exact: the edges are parallel to y_i); False: free lines.
+        free_direction_fallback: with ``known_direction``, fit a frame whose constrained fit
+            failed again with free lines (a real device's legs are not the nominal ones).
         cap_refine: refine legs whose edges are parallel to the pixel grid with their
             rounded ends (:mod:`~mepam_env.vision.cap_fit`).
         cap_min_points: fewest leg-end outline points for that refinement.
@@ -92,6 +94,7 @@ class ExtractionSettings:
     min_points: int = 20
     max_rms_px: float = 0.5
     known_direction: bool = True
+    free_direction_fallback: bool = True
     cap_refine: bool = True
     cap_min_points: int = 30
     cap_sigma_px: float = 0.1
@@ -189,10 +192,23 @@ def extract_leg_lines(
     Raises:
         ValueError: ``image`` not uint8 or not of the camera's size; a malformed ``prior``.
     Missing, occluded or ambiguous edges never raise: they give ``ok=False`` and a reason.
+
+    With ``known_direction`` (default) a frame whose constrained fit fails is fitted again with free
+    lines (``free_direction_fallback``): a real device's leg directions are not the nominal ones
+    (0.05 deg for ``typical``, DESIGN.md 7), so edges forced through the nominal vanishing point can
+    miss. The free lines pass the same integrity checks (their direction within 1 deg of it).
     """
+    st = settings or DEFAULT_SETTINGS
+    ext = _extract(image, camera, params, prior, st)
+    if ext.ok or not (st.known_direction and st.free_direction_fallback):
+        return ext
+    free = _extract(image, camera, params, prior, replace(st, known_direction=False))
+    return free if free.ok else ext
+
+
+def _extract(image, camera, params, prior, st: ExtractionSettings) -> LineExtraction:
     cam = camera or DEFAULT_CAMERA
     p = params or DEFAULT_PARAMS
-    st = settings or DEFAULT_SETTINGS
     img = EF.as_channels(_check_image(image, cam))
     stride = max(1, math.ceil(cam.width_px / st.detect_width_px))
     predicted = _prior_lines(prior, cam, p)
