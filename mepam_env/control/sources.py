@@ -239,12 +239,14 @@ class VisionImagePose(CameraPose):
         self.estimator = LineEstimator(self.image_camera, params)
         self.image_size = tuple(int(x) for x in image_size)
         self.image: np.ndarray | None = None
+        self.extraction_settings = None  # None: extraction's defaults (env.device_hook sets it for a real device)
 
     def measure(self, truth, sim):
         if sim is None:
             raise ValueError("vision_image needs the simulator to render frames")
         self.image = sim.render_camera(*self.image_size)
-        ext = extract_leg_lines(self.image, self.image_camera, self.params, prior=self.lines if self.lines.any() else None)
+        prior = self.lines if self.lines.any() else None
+        ext = extract_leg_lines(self.image, self.image_camera, self.params, prior=prior, settings=self.extraction_settings)
         if not ext.ok:
             return False, None, None, None, np.zeros((3, 2, 3))
         return self._estimate(ext.lines)

@@ -23,6 +23,8 @@ TrueDevice, or a ``reset(options={"device": ...})``, the ``errors`` it was drawn
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .. import validation as _v
@@ -31,6 +33,7 @@ from ..device.gate_model import declared_errors, model_sigma_px
 from ..params import MEPaMParams
 from ..sim.device import apply_device
 from ..vision.camera import PinholeCamera
+from ..vision.extraction import DEFAULT_SETTINGS
 
 
 def check_device_arguments(device_errors, resample_device) -> None:
@@ -97,6 +100,9 @@ class DeviceModel:
             est = getattr(s, "estimator", None)
             if est is not None:  # the gate's model-error term, from the declared magnitudes (device.gate_model)
                 est.model_sigma_px = model_sigma_px(declared, est.camera)
+            if s is not None and hasattr(s, "extraction_settings"):  # rendered frames: free-line refit
+                s.extraction_settings = None if declared is None or declared.is_none else \
+                    replace(DEFAULT_SETTINGS, free_direction_fallback=True)
 
     def read(self, q_true: np.ndarray) -> np.ndarray:
         """Encoder readings of the true motor angles (``q_true`` itself for the nominal device)."""

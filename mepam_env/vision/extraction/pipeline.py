@@ -65,7 +65,8 @@ class ExtractionSettings:
         known_direction: constrain each edge to pass through its leg's vanishing point
             (exact: the edges are parallel to y_i); False: free lines.
         free_direction_fallback: with ``known_direction``, fit a frame whose constrained fit
-            failed again with free lines (a real device's legs are not the nominal ones).
+            failed again with free lines (a real device's legs are not the nominal ones; off by
+            default, so the nominal pipeline is unchanged).
         cap_refine: refine legs whose edges are parallel to the pixel grid with their
             rounded ends (:mod:`~mepam_env.vision.cap_fit`).
         cap_min_points: fewest leg-end outline points for that refinement.
@@ -94,7 +95,7 @@ class ExtractionSettings:
     min_points: int = 20
     max_rms_px: float = 0.5
     known_direction: bool = True
-    free_direction_fallback: bool = True
+    free_direction_fallback: bool = False
     cap_refine: bool = True
     cap_min_points: int = 30
     cap_sigma_px: float = 0.1
@@ -193,10 +194,11 @@ def extract_leg_lines(
         ValueError: ``image`` not uint8 or not of the camera's size; a malformed ``prior``.
     Missing, occluded or ambiguous edges never raise: they give ``ok=False`` and a reason.
 
-    With ``known_direction`` (default) a frame whose constrained fit fails is fitted again with free
-    lines (``free_direction_fallback``): a real device's leg directions are not the nominal ones
-    (0.05 deg for ``typical``, DESIGN.md 7), so edges forced through the nominal vanishing point can
-    miss. The free lines pass the same integrity checks (their direction within 1 deg of it).
+    With ``known_direction`` and ``free_direction_fallback`` (off by default; the env turns it on for
+    a device with declared errors) a frame whose constrained fit fails is fitted again with free
+    lines: a real device's leg directions are not the nominal ones (0.05 deg for ``typical``,
+    DESIGN.md 7), so edges forced through the nominal vanishing point can miss. The free lines pass
+    the same integrity checks (their direction within 1 deg of it).
     """
     st = settings or DEFAULT_SETTINGS
     ext = _extract(image, camera, params, prior, st)
