@@ -118,3 +118,22 @@ def test_corruptions_on_a_typical_device_still_rejected(shift_px=40.0):
     # 40 px: every one rejected, so no silent wrong estimate (accepted and > 5 mm off). At 20 px the
     # widened gate (sigma 2.9 px) accepts some with > 5 mm errors (docs/device_errors.md, known limit)
     assert shifted == 0 and silent_wrong == 0
+
+
+def test_env_hook_sets_the_declared_model_term():
+    from mepam_env.env.mepam_haptic import MEPaMHapticEnv
+
+    env = MEPaMHapticEnv(pose_source="vision_image", device_errors="typical")
+    env.reset(seed=0)
+    src = env.source
+    assert src.estimator.model_sigma_px == model_sigma_px(TYPICAL, src.image_camera)
+    assert src.extraction_settings.free_direction_fallback and src.extraction_settings.known_direction
+    env.close()
+    env = MEPaMHapticEnv(pose_source="vision_filtered", device_errors="none")
+    env.reset(seed=0)
+    assert env.source.inner.estimator.model_sigma_px == 0.0
+    env.close()
+    env = MEPaMHapticEnv(pose_source="vision_fused", device_errors=TYPICAL.only("camera_intrinsics"))
+    env.reset(seed=0)
+    assert env.source.inner.estimator.model_sigma_px == model_sigma_px(TYPICAL.only("camera_intrinsics"))
+    env.close()
