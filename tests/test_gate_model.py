@@ -128,10 +128,16 @@ def test_env_hook_sets_the_declared_model_term():
     src = env.source
     assert src.estimator.model_sigma_px == model_sigma_px(TYPICAL, src.image_camera)
     assert src.extraction_settings.free_direction_fallback and src.extraction_settings.known_direction
+    # the tracking gate's noise: the image pipeline's 0.3 mm and the model's 0.15 mm/px in quadrature
+    extra = 1.5e-4 * model_sigma_px(TYPICAL)
+    assert src.gate.params.noise_m == pytest.approx(math.hypot(0.3e-3, extra), rel=1e-12)
+    env.reset(seed=1)  # a new device: the term is not compounded
+    assert env.source.gate.params.noise_m == pytest.approx(math.hypot(0.3e-3, extra), rel=1e-12)
     env.close()
     env = MEPaMHapticEnv(pose_source="vision_filtered", device_errors="none")
     env.reset(seed=0)
     assert env.source.inner.estimator.model_sigma_px == 0.0
+    assert env.source.inner.gate.params.noise_m == 2.1e-3  # paper's PAPER_NOISE_M, untouched
     env.close()
     env = MEPaMHapticEnv(pose_source="vision_fused", device_errors=TYPICAL.only("camera_intrinsics"))
     env.reset(seed=0)

@@ -69,6 +69,20 @@ def model_sigma_px(errors: DeviceErrors | None, camera: PinholeCamera | None = N
     return TAIL_FACTOR * math.sqrt(acc) * cam.fx_px / DEFAULT_CAMERA.fx_px
 
 
+#: Max-vertex change (m) per px of :func:`model_sigma_px` (default camera) that the device errors add
+#: to the tracking gate's ``noise_m``: the model error is a bias that varies with the pose, so the
+#: estimate can move by more than its noise between frames (the innovation's max / bound was 1.46 at
+#: gaussian 0.3 px, 5 typical episodes x 499 frames, 1-4 "jump" rejections per episode):
+#: 0.15 mm/px gives 0.44 mm for typical, the bound then covers 1.5x those innovations.
+MODEL_VERTEX_M_PER_PX = 1.5e-4
+
+
+def model_vertex_noise_m(errors: DeviceErrors | None) -> float:
+    """The tracking gate's extra max-vertex noise (m) of the declared errors (0 for none); combined as
+    ``sqrt(noise_m^2 + this^2)``."""
+    return MODEL_VERTEX_M_PER_PX * model_sigma_px(errors)
+
+
 def declared_errors(device: TrueDevice | DeviceErrors | str | None) -> DeviceErrors | None:
     """The DeviceErrors a gate may assume: a preset's or a DeviceErrors itself; for a TrueDevice the
     ``errors`` it was drawn from (``DeviceErrors.sample`` records them; a hand-built TrueDevice has

@@ -18,18 +18,21 @@ no MjSpec rebuild), the vision sources observe the true legs through the true ca
 keep the nominal ``params`` and camera; the estimators' integrity gate adds the model-error std
 ``device.gate_model.model_sigma_px`` of the DECLARED errors (the preset or DeviceErrors; for a
 TrueDevice, or a ``reset(options={"device": ...})``, the ``errors`` it was drawn from; zero for
-"none" and for a hand-built TrueDevice).
+"none" and for a hand-built TrueDevice), the tracking gate ``sqrt(noise_m^2 +
+model_vertex_noise_m^2)`` and the rendered-frame extraction its free-line refit.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
 
 from .. import validation as _v
+from ..control.tracking_gate import TrackingGate
 from ..device import DeviceErrors, Encoders, TrueDevice, TrueLineModel, as_device_errors
-from ..device.gate_model import declared_errors, model_sigma_px
+from ..device.gate_model import declared_errors, model_sigma_px, model_vertex_noise_m
 from ..params import MEPaMParams
 from ..sim.device import apply_device
 from ..vision.camera import PinholeCamera
@@ -56,6 +59,7 @@ class DeviceModel:
         self.device: TrueDevice | None = None
         self.encoders = Encoders(None)
         self._line_models: list = []
+        self._base_gates: dict = {}  # id(source) -> its TrackingGateParams before any device term
 
     @property
     def active(self) -> bool:
@@ -100,6 +104,13 @@ class DeviceModel:
             est = getattr(s, "estimator", None)
             if est is not None:  # the gate's model-error term, from the declared magnitudes (device.gate_model)
                 est.model_sigma_px = model_sigma_px(declared, est.camera)
+            gate = getattr(s, "gate", None)
+            if isinstance(gate, TrackingGate):  # the model error also moves the estimate between frames
+                base = self._base_gates.setdefault(id(s), gate.params)
+                extra = model_vertex_noise_m(declared)
+                params = base if extra == 0.0 else replace(base, noise_m=math.hypot(base.noise_m, extra))
+                if params != gate.params:
+                    s.gate = TrackingGate(params)
             if s is not None and hasattr(s, "extraction_settings"):  # rendered frames: free-line refit
                 s.extraction_settings = None if declared is None or declared.is_none else \
                     replace(DEFAULT_SETTINGS, free_direction_fallback=True)
