@@ -30,6 +30,8 @@ MODES: dict[str, tuple[str, str]] = {
                   "corrupted lines and images: estimates returned ok=True with a large error, false alarms"),
     "zwidth": ("agents.benchmark.zwidth",
                "Z-width at the user port: largest passive wall K vs B per pose source, controller, hand"),
+    "passivity": ("agents.benchmark.passivity_targets",
+                  "issue #10 targets: passivity controller and latency-aware sources, energy at the user port"),
     "calibration": ("agents.benchmark.calibration",
                     "calibrate true devices from their leg camera: encoder + FK before / after"),
     "device-errors": ("agents.benchmark.device_errors",
