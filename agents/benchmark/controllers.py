@@ -67,16 +67,10 @@ from . import report as R  # noqa: E402
 from .controllers_plots import make_plots  # noqa: E402
 from .optional import has_image_extraction  # noqa: E402
 from .traces import PoseRecorder, energy_balance, energy_created_j, step_response, user_port_created_j  # noqa: E402
+from .source_table import pick  # noqa: E402
 
-SOURCES: dict[str, dict] = {
-    "oracle": {"pose_source": "oracle"},
-    "encoder": {"pose_source": "encoder"},
-    "vision none": {"pose_source": "vision", "noise": "none"},
-    "vision paper": {"pose_source": "vision", "noise": "paper"},
-    "vision gauss 0.3": {"pose_source": "vision", "noise": ("gaussian", 0.3)},
-    "vision gauss 1.0": {"pose_source": "vision", "noise": ("gaussian", 1.0)},
-    "vision_image": {"pose_source": "vision_image"},
-}
+SOURCES: dict[str, dict] = pick("oracle", "encoder", "vision none", "vision paper", "vision gauss 0.3",
+                                "vision gauss 1.0", "vision_image")
 """Grid label -> pose-source kwargs of the env."""
 SLOW_SOURCES = ("vision_image",)
 """Run on seed 0 and the first task only (rendering + extraction is ~30 steps/s)."""

@@ -45,6 +45,7 @@ from mepam_env.env import MEPaMHapticEnv  # noqa: E402
 from mepam_env.haptics import HOME_CENTROID_M, PlaneWall  # noqa: E402
 
 from . import report as R  # noqa: E402
+from .source_table import pick  # noqa: E402
 
 WALL_K_N_PER_M = 2000.0
 PASSIVITY_TARGET_MJ = 0.5
@@ -52,12 +53,7 @@ TRANSPARENCY_FACTOR = 1.5
 SETTLE_SKIP_S = 0.05
 
 SOURCES: dict[str, dict] = {
-    "oracle": {"pose_source": "oracle"},
-    "encoder": {"pose_source": "encoder"},
-    "vision none": {"pose_source": "vision", "noise": "none"},
-    "vision paper": {"pose_source": "vision", "noise": "paper"},
-    "vision gauss 0.3": {"pose_source": "vision", "noise": ("gaussian", 0.3)},
-    "vision_image": {"pose_source": "vision_image"},
+    **pick("oracle", "encoder", "vision none", "vision paper", "vision gauss 0.3", "vision_image"),
     "predicted none": {"pose_source": "vision_predicted", "noise": "none"},
     "predicted paper": {"pose_source": "vision_predicted", "noise": "paper"},
     "predicted gauss 0.3": {"pose_source": "vision_predicted", "noise": ("gaussian", 0.3)},

@@ -18,6 +18,7 @@ from mepam_env.control.sources import POSE_SOURCES  # noqa: E402
 from mepam_env.env import MEPaMHapticEnv  # noqa: E402
 from mepam_env.haptics import HOME_CENTROID_M, PlaneWall, make_profile  # noqa: E402
 from mepam_env.sim import HandParams  # noqa: E402
+from .source_table import pick  # noqa: E402
 
 
 CONTROL_DT_S = 1e-3
@@ -25,16 +26,8 @@ DEFAULT_B = 2.0
 """The default virtual damping of the benchmark walls (N s/m): ``PlaneWall``'s default, ``K T`` at 2 kN/m."""
 K_RANGE = (100.0, 20000.0)
 
-SOURCES: dict[str, dict] = {
-    "oracle": {"pose_source": "oracle"},
-    "encoder": {"pose_source": "encoder"},
-    "vision none": {"pose_source": "vision", "noise": "none"},
-    "vision paper": {"pose_source": "vision", "noise": "paper"},
-    "vision gauss 0.3": {"pose_source": "vision", "noise": ("gaussian", 0.3)},
-    "vision_image": {"pose_source": "vision_image"},
-    "vision_filtered": {"pose_source": "vision_filtered"},
-    "vision_fused": {"pose_source": "vision_fused"},
-}
+SOURCES: dict[str, dict] = pick("oracle", "encoder", "vision none", "vision paper", "vision gauss 0.3",
+                                "vision_image", "vision_filtered", "vision_fused")
 """Label -> env kwargs; any other name registered in ``POSE_SOURCES`` is added as ``{pose_source: name}``."""
 SLOW_SOURCES = ("vision_image",)
 """Rendered frames + extraction (~30 steps/s): the B = default curve only, 9 K points."""
