@@ -91,7 +91,7 @@ class RLlibPolicy:
 
         path = Path(path)
         module = RLModule.from_checkpoint(str(path.joinpath(*MODULE_PATH)))
-        module.eval()
+        module.train(False)  # torch inference mode (same as nn.Module.eval)
         obs_filter = None
         pipeline_dir = path.joinpath(*FILTER_PATH)
         if pipeline_dir.is_dir():  # the env-to-module pipeline, restored by RLlib, then its filter's state
