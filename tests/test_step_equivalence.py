@@ -1,8 +1,10 @@
 """The optimised step path against the unoptimised one it replaced, bit for bit.
 
 ``ReferenceEnv`` below is ``MEPaMHapticEnv.step`` as it was before the compiled step path (the
-Python ``VirtualEnv.wrench`` at X_hat and at the true state, ``RewardConfig.terms``, ``_termination``
-every step, the action clipped, the observation and ``info`` assembled with numpy): the oracle.
+controller's ``begin`` and ``torques`` one by one, the Python ``VirtualEnv.wrench`` at X_hat and at
+the true state, the profile's Python ``command`` (``Scenario.apply_python``), the user-port energy in
+numpy (``UserPortEnergy.sample_python``), ``RewardConfig.terms``, ``_termination`` every step, the
+action clipped, the observation and ``info`` assembled with numpy): the oracle.
 Seeded runs of the env and of the oracle, with the same actions, must give identical observations,
 rewards, episode ends and ``info`` values (every key, in the same order). No tolerance is needed:
 the kernels repeat the Python operations in order without fast-math; the one matrix product (the
@@ -67,10 +69,10 @@ class ReferenceEnv(MEPaMHapticEnv):
             out = ctrl.torques(q, b_hat, wc)
         else:
             out = ctrl.torques(q, b_hat, None, scaled, gravity=False)
-        self.scenario.apply(self._t, self.sim)
+        self.scenario.apply_python(self._t, self.sim)  # the profile's Python command
         for _ in range(self.n_substeps):  # the user-port energy samples every physics step (port_energy.py)
             self.sim.step_clipped(out.tau_nm, 1)
-            self.user_port.sample(phys.user_port_sample(self.user_port.sample_buffer))
+            self.user_port.sample_python(phys.user_port_sample(self.user_port.sample_buffer))
         self._t += self.dt
         self._steps += 1
         self._last_action[:] = a
@@ -292,3 +294,66 @@ def test_a_pickled_env_continues_with_identical_outputs():
     env.close()
     clone.close()
     assert contact == 60  # the spring acts everywhere: the wrench buffers carried non-zero values
+
+
+# ---- the compiled profiles against their Python command ------------------------------------
+
+def _profiles():
+    from mepam_env.haptics import make_profile
+    from mepam_env.haptics.profiles import Chirp, PulseTrain, PushIntoWall, Ramp, Sine, Step
+    from mepam_env.haptics.profiles_ext import BandLimitedRandom, FollowPath
+
+    rng = np.random.default_rng(4)
+    out = [make_profile(n, rng=rng) for n in list_profiles() if n != "paper"]
+    out += [Sine(force_n=(0.3, -2.0, 1.0), moment_nm=(0.01, 0.0, -0.02), frequency_hz=7.0, phase_rad=0.4,
+                 offset_n=(0.5, 0.0, -0.25)),
+            Step(t_step_s=0.0), Ramp(t_start_s=0.2, duration_s=0.3, moment_nm=(0.0, 0.1, 0.0)),
+            Chirp(f0_hz=1.0, f1_hz=40.0, duration_s=1.5), PulseTrain(period_s=0.07, width_s=0.02, t_start_s=0.1),
+            PushIntoWall(hold_s=0.4, ramp_s=0.3, t_start_s=0.2, direction=(0.6, 0.0, -0.8)),
+            FollowPath(shape="line", t_start_s=0.3, frequency_hz=3.0),
+            FollowPath(direction_u=(0.0, 0.0, 1.0), direction_v=(0.6, 0.8, 0.0), size_m=0.05),
+            BandLimitedRandom(rms_moment_nm=0.05, cutoff_hz=7.0, period_s=3.0, rng=rng),
+            BandLimitedRandom(cutoff_hz=1.0, period_s=5.0, rng=rng),  # 5 harmonics: numpy's short sum
+            BandLimitedRandom(cutoff_hz=30.0, period_s=10.0, rng=rng)]  # 300: numpy's pairwise halves
+    return out
+
+
+@pytest.mark.parametrize("profile", _profiles(), ids=lambda p: type(p).__name__)
+def test_compiled_profile_is_the_python_command(profile):
+    from mepam_env.haptics.profile_compile import compile_profile
+
+    c = compile_profile(profile)
+    assert c is not None and c.source is profile
+    offset = np.array([0.001, -0.002, 0.003])
+    nonzero = 0
+    for t in np.concatenate([np.arange(0.0, 2.5, 0.001), np.random.default_rng(1).uniform(0.0, 30.0, 500)]):
+        cmd = profile.command(float(t))
+        w, anchor, vel = c.command(float(t), offset)
+        ref = np.concatenate([cmd.force_n, cmd.moment_nm])
+        assert np.array_equal(ref.view(np.uint64), w.view(np.uint64)), (type(profile).__name__, t, ref, w)
+        nonzero += bool(ref.any()) or cmd.anchor_m is not None
+        if cmd.anchor_m is None:
+            assert anchor is None
+            continue
+        ref_anchor = np.asarray(cmd.anchor_m) + offset
+        ref_vel = np.concatenate([np.zeros(3), profile.anchor_velocity_m_s(float(t))])
+        assert np.array_equal(ref_anchor.view(np.uint64), anchor.view(np.uint64)), (t, ref_anchor, anchor)
+        assert np.array_equal(ref_vel.view(np.uint64), vel.view(np.uint64)), (t, ref_vel, vel)
+    assert nonzero > 100
+
+
+def test_user_and_replay_profiles_have_no_compiled_form():
+    from mepam_env.haptics import Profile, make_profile
+    from mepam_env.haptics.profile_base import HandCommand
+    from mepam_env.haptics.profile_compile import compile_profile
+    from mepam_env.haptics.profiles import Sine
+
+    class Mine(Profile):
+        def command(self, t_s):
+            return HandCommand(np.ones(3), np.zeros(3), None)
+
+    class MySine(Sine):  # a subclass may override command: no compiled form
+        pass
+
+    assert compile_profile(Mine()) is None and compile_profile(MySine()) is None
+    assert compile_profile(make_profile("paper")) is None

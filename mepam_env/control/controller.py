@@ -17,6 +17,7 @@ import numpy as np
 
 from ..kinematics import _kernels as KK
 from ..params import MEPaMParams
+from . import _kernels as CK
 from .gravity import GravityModel
 
 
@@ -52,6 +53,7 @@ class HapticController:
         self.limit_nm = params.motor_torque_limit_nm
         self.out = ControlOutput(np.zeros(6), np.zeros(6), np.zeros(6, bool), True)
         self._zero6 = np.zeros(6)
+        self._status = np.zeros(1, np.int64)
         self.n_saturated = 0
 
     def begin(self, q: np.ndarray, qd: np.ndarray, vertices_hat: np.ndarray) -> np.ndarray:
@@ -73,4 +75,22 @@ class HapticController:
             g.motor_coef_nm if g is not None else self._zero6, g.inv_belt_ratio if g is not None else self._zero6,
             q, self.limit_nm, o.tau_unclipped_nm, o.tau_nm, o.saturated)
         o.ok = self.jacobian_ok
+        return o
+
+    def render(self, q: np.ndarray, qd: np.ndarray, vertices_hat: np.ndarray, rotation_hat: np.ndarray, kinds: np.ndarray,
+               prm: np.ndarray, composite: bool, action: np.ndarray, scale: np.ndarray, mode: int, gate: bool,
+               wrench_desired: np.ndarray, wrench_commanded: np.ndarray, scaled: np.ndarray) -> ControlOutput:
+        """:meth:`begin`, F_d = Z_env(X_hat) of a compiled virtual environment (``kinds``, ``prm``,
+        ``composite``: :func:`~mepam_env.haptics.virtual_env.compile_virtual_env`) into
+        ``wrench_desired``, the action mode ``mode`` (``control._kernels``: residual F_d + action *
+        scale, gated when ``gate``; wrench; torque) into ``wrench_commanded`` and ``scaled``, and
+        :meth:`torques` (no gravity compensation in torque mode), in one compiled call with the
+        same results as those calls one by one."""
+        o, g, z = self.out, self.gravity, self._zero6
+        self.n_saturated = CK.control_step(
+            q, qd, vertices_hat, rotation_hat, self._g, self._j, self.twist_hat, self.centroid_hat, kinds, prm,
+            composite, action, scale, mode, gate, wrench_desired, wrench_commanded, scaled, g is not None,
+            g.motor_coef_nm if g is not None else z, g.inv_belt_ratio if g is not None else z, z, self.limit_nm,
+            o.tau_unclipped_nm, o.tau_nm, o.saturated, self._status)
+        self.jacobian_ok = o.ok = int(self._status[0]) == KK.OK
         return o

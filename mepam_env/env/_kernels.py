@@ -14,38 +14,25 @@ import math
 import numpy as np
 from numba import njit
 
+from ..control._kernels import RESIDUAL, TORQUE, WRENCH, mix_command
 from ..haptics._kernels import venv_wrench
 from .rewards import reward_terms
 
-RESIDUAL, WRENCH, TORQUE = 0, 1, 2
-"""Action-mode codes of :func:`command_wrench` (``arguments.ACTION_MODES`` order)."""
+__all__ = ["RESIDUAL", "TORQUE", "WRENCH", "as_action_array", "clip_action", "command_wrench", "fill_plucker_obs",
+           "fill_state_obs", "post_step"]
+"""(``RESIDUAL``, ``WRENCH``, ``TORQUE``: the action-mode codes, from ``control._kernels``.)"""
 
 
 @njit(cache=True)
 def command_wrench(kinds, prm, composite, compiled, c_hat, twist_hat, rot_hat, action, scale, mode, gate,
                    wd_out, wc_out, scaled_out):
     """The control step's wrench: ``wd_out`` = F_d = Z_env(X_hat) from the packed environment
-    (``compiled``; otherwise the caller filled ``wd_out``), ``scaled_out`` = action * scale, and
-    ``wc_out`` the commanded wrench: residual mode F_d + scaled (scaled zeroed first when ``gate``
-    and F_d is exactly zero), wrench mode the scaled action; torque mode leaves ``wc_out`` (the
-    scaled action is the extra torque)."""
+    (``compiled``; otherwise the caller filled ``wd_out``), then the action modes of
+    :func:`mepam_env.control._kernels.mix_command` (the path with the passivity controller or a
+    user's ``VirtualEnv``; the other steps run :func:`mepam_env.control._kernels.control_step`)."""
     if compiled:
         venv_wrench(kinds, prm, composite, c_hat, twist_hat[:3], rot_hat, True, twist_hat[3:], wd_out)
-    for k in range(6):
-        scaled_out[k] = action[k] * scale[k]
-    if mode == RESIDUAL:
-        if gate:
-            free = True
-            for k in range(6):
-                if wd_out[k] != 0.0:
-                    free = False
-            if free:
-                scaled_out[:] = 0.0
-        for k in range(6):
-            wc_out[k] = wd_out[k] + scaled_out[k]
-    elif mode == WRENCH:
-        for k in range(6):
-            wc_out[k] = scaled_out[k]
+    mix_command(wd_out, action, scale, mode, gate, wc_out, scaled_out)
 
 
 @njit(cache=True)

@@ -426,24 +426,13 @@ class MEPaMHapticEnv(gym.Env):
         if self._reads_encoders:
             q = self.device.read(q)
         b_hat = src.vertices
-        twist = ctrl.begin(q, qd, b_hat)  # self._twist_hat is this array
         fd, wc, scaled = self._wrench_desired, self._wrench_commanded, self._scaled
-        if not compiled:  # a user's VirtualEnv: its Python wrench
-            fd[:] = self._venv.wrench(ctrl.centroid_hat, twist[:3], src.rotation, twist[3:])
-        command_wrench(kinds, prm, composite, compiled, ctrl.centroid_hat, twist, src.rotation, a,
-                       self._action_scale, self._mode_code, self._gate, fd, wc, scaled)
         pc = self.passivity
-        if pc is not None:  # book the booked period's energy, damp what the rendering created
-            if self._mode_code == TORQUE:
-                wc[:] = 0.0  # torque mode: the commanded wrench is the PC's alone
-            pc.observe(q, qd)
-            pc.damp(wc, twist, self.dt)
-        if self._mode_code != TORQUE:
-            out = ctrl.torques(q, b_hat, wc)
+        if compiled and pc is None:  # the common case: one compiled call (control._kernels.control_step)
+            out = ctrl.render(q, qd, b_hat, src.rotation, kinds, prm, composite, a, self._action_scale,
+                              self._mode_code, self._gate, fd, wc, scaled)
         else:
-            out = ctrl.torques(q, b_hat, wc if pc is not None else None, scaled, gravity=False)
-        if pc is not None:
-            pc.record(q, out.tau_nm, ctrl.gravity if self._mode_code != TORQUE else None)
+            out = self._control_python(q, qd, b_hat, a)
         self.scenario.apply(self._t, self.sim)
         for _ in range(self.n_substeps):  # one user-port power sample per physics step
             self.sim.step_clipped(out.tau_nm, 1)
@@ -483,6 +472,29 @@ class MEPaMHapticEnv(gym.Env):
         obs = self._obs_buf.copy() if self.obs_mode == "plucker" else self._observation(truth, filled=True)
         info = self._info(truth, src.pose(), out, terms, reasons, n_clipped, diverged, ep, er)
         return obs, terms[0] + terms[1], terminated, truncated, info
+
+    def _control_python(self, q, qd, b_hat, a):
+        """The control step with a user's ``VirtualEnv`` (its Python wrench) or the passivity controller."""
+        src, ctrl, pc = self.source, self.controller, self.passivity
+        kinds, prm, composite, compiled = self._venv_kernel
+        twist = ctrl.begin(q, qd, b_hat)  # self._twist_hat is this array
+        fd, wc, scaled = self._wrench_desired, self._wrench_commanded, self._scaled
+        if not compiled:  # a user's VirtualEnv: its Python wrench
+            fd[:] = self._venv.wrench(ctrl.centroid_hat, twist[:3], src.rotation, twist[3:])
+        command_wrench(kinds, prm, composite, compiled, ctrl.centroid_hat, twist, src.rotation, a,
+                       self._action_scale, self._mode_code, self._gate, fd, wc, scaled)
+        if pc is not None:  # book the booked period's energy, damp what the rendering created
+            if self._mode_code == TORQUE:
+                wc[:] = 0.0  # torque mode: the commanded wrench is the PC's alone
+            pc.observe(q, qd)
+            pc.damp(wc, twist, self.dt)
+        if self._mode_code != TORQUE:
+            out = ctrl.torques(q, b_hat, wc)
+        else:
+            out = ctrl.torques(q, b_hat, wc if pc is not None else None, scaled, gravity=False)
+        if pc is not None:
+            pc.record(q, out.tau_nm, ctrl.gravity if self._mode_code != TORQUE else None)
+        return out
 
     def _compile_venv(self) -> None:
         """Pack the episode's virtual environment for the compiled wrench (``haptics._kernels``);

@@ -29,6 +29,32 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
+
+ENERGY, MIN, GAP, SAMPLES, HAVE_LAST = range(5)
+"""Entries of :attr:`UserPortEnergy.totals`."""
+
+
+@njit(cache=True)
+def accumulate(s, last, totals, dt):
+    """:meth:`UserPortEnergy.sample` compiled: ``totals`` (5,) = (E, min E, rule gap, samples, have
+    last) updated with the sample ``s`` (12,) and the previous one ``last`` (12,; overwritten).
+    The products go to BLAS (``np.dot``), as numpy's ``@`` of the Python path."""
+    for k in range(12):
+        if not math.isfinite(s[k]):
+            totals[HAVE_LAST] = 0.0
+            return
+    if totals[HAVE_LAST] != 0.0:
+        w_now = np.dot(last[:6], s[6:])
+        w_left = np.dot(last[:6], last[6:])
+        totals[ENERGY] += dt * w_now
+        totals[GAP] += dt * abs(w_now - w_left)
+        totals[SAMPLES] += 1.0
+        if totals[ENERGY] < totals[MIN]:
+            totals[MIN] = totals[ENERGY]
+    for k in range(12):
+        last[k] = s[k]
+    totals[HAVE_LAST] = 1.0
 
 
 class UserPortEnergy:
@@ -45,40 +71,64 @@ class UserPortEnergy:
         self.sample_buffer = np.zeros(12)
         """Scratch (12,) for :meth:`~mepam_env.sim.physics.Physics.user_port_sample`."""
         self._last = np.zeros(12)
+        self.totals = np.zeros(5)
+        """(E J, min E J, rule gap J, samples, have a previous sample): the running totals."""
         self.reset()
 
     def reset(self) -> None:
         """Zero the totals (at the episode's start, the device and hand at rest)."""
-        self.energy_j = 0.0
-        self.min_j = 0.0
-        self.rule_gap_j = 0.0
-        self.samples = 0
-        self._have_last = False
+        self.totals[:] = 0.0
+
+    @property
+    def energy_j(self) -> float:
+        """E so far (J)."""
+        return float(self.totals[ENERGY])
+
+    @property
+    def min_j(self) -> float:
+        """min E so far (J)."""
+        return float(self.totals[MIN])
+
+    @property
+    def rule_gap_j(self) -> float:
+        """The rule gap so far (J; module docstring)."""
+        return float(self.totals[GAP])
+
+    @property
+    def samples(self) -> int:
+        """Physics steps integrated."""
+        return int(self.totals[SAMPLES])
 
     def sample(self, sample12: np.ndarray) -> None:
         """Add one physics step's sample ``(W (6), t (6))`` (:meth:`Physics.user_port_sample`): the
         work of the previous sample's wrench over this sample's twist. A non-finite sample
-        (diverged physics) is skipped and restarts the rule, so the total stays finite."""
+        (diverged physics) is skipped and restarts the rule, so the total stays finite
+        (:func:`accumulate`; :meth:`sample_python` is the reference)."""
+        accumulate(sample12, self._last, self.totals, self.dt_s)
+
+    def sample_python(self, sample12: np.ndarray) -> None:
+        """:meth:`sample` in numpy (the reference path of ``tests/test_step_equivalence.py``)."""
         s = sample12
         if not np.isfinite(s).all():
-            self._have_last = False
+            self.totals[HAVE_LAST] = 0.0
             return
-        last = self._last
-        if self._have_last:
+        last, tot = self._last, self.totals
+        if tot[HAVE_LAST]:
             w_now = float(last[:6] @ s[6:])
             w_left = float(last[:6] @ last[6:])
-            self.energy_j += self.dt_s * w_now
-            self.rule_gap_j += self.dt_s * abs(w_now - w_left)
-            self.samples += 1
-            if self.energy_j < self.min_j:
-                self.min_j = self.energy_j
+            tot[ENERGY] = float(tot[ENERGY]) + self.dt_s * w_now
+            tot[GAP] = float(tot[GAP]) + self.dt_s * abs(w_now - w_left)
+            tot[SAMPLES] += 1.0
+            if tot[ENERGY] < tot[MIN]:
+                tot[MIN] = tot[ENERGY]
         last[:] = s
-        self._have_last = True
+        tot[HAVE_LAST] = 1.0
 
     @property
     def created_j(self) -> float:
         """Energy created so far, ``max(0, -min_t E(t))`` (J)."""
-        return -self.min_j if self.min_j < 0.0 else 0.0
+        m = float(self.totals[MIN])
+        return -m if m < 0.0 else 0.0
 
 
 __all__ = ["UserPortEnergy"]

@@ -17,6 +17,8 @@ import numpy as np
 
 from ..device import TrueDevice
 from ..haptics import Profile, VirtualEnv, list_profiles, list_virtual_envs, make_profile, make_virtual_env
+from ..haptics import _profile_kernels as PK
+from ..haptics.profile_compile import compile_profile
 from ..kinematics import KinematicsError, inverse_kinematics
 from ..kinematics import _kernels as KK
 from ..params import MEPaMParams
@@ -100,9 +102,22 @@ class Scenario:
         self._b = np.empty((3, 3))
         self._rot = np.empty((3, 3))
         self._j = np.empty((6, 6))
+        self.compiled_profile = None if self._replays else compile_profile(self.profile)
+        """The profile's compiled form (``haptics.profile_compile``), None for a user's Profile."""
 
     def apply(self, t_s: float, sim) -> None:
         """Set the user's wrench and anchor on the simulated hand for time ``t_s``."""
+        k = self.compiled_profile
+        if k is not None:  # one kernel call into the simulator's buffers (the same values as below)
+            anchor, anchor_twist = sim.hand_anchor_buffers
+            PK.hand_command(k.kind, k.prm, k.n, t_s, self._anchor_offset, sim.hand_wrench_buffer, anchor,
+                            anchor_twist, k.scratch)
+            return
+        self.apply_python(t_s, sim)
+
+    def apply_python(self, t_s: float, sim) -> None:
+        """:meth:`apply` through the profile's Python ``command`` (the reference path; a user's
+        Profile, the paper replay)."""
         cmd = self.profile.command(t_s)
         sim.set_hand_wrench(cmd.force_n, cmd.moment_nm)
         if self._replays:

@@ -76,6 +76,18 @@ class BandLimitedRandom(Profile):
         object.__setattr__(self, "_amp", amp)
         object.__setattr__(self, "_phase", np.angle(c))
 
+    def realisation(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The drawn realisation ``(omega_k (n,) rad/s, a_k (6, n), phi_k (6, n) rad)`` (read-only
+        views; None before the first draw): axis ``j`` is ``sum_k a_jk sin(omega_k t + phi_jk)``."""
+        if self._amp is None:
+            return None
+        out = []
+        for a in (self._omega, self._amp, self._phase):
+            v = a.view()
+            v.flags.writeable = False
+            out.append(v)
+        return tuple(out)
+
     def command(self, t_s: float) -> HandCommand:
         if self._amp is None:
             raise RuntimeError("BandLimitedRandom has no realisation: pass rng= at construction or call reset(rng)")

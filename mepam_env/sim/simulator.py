@@ -293,6 +293,19 @@ class MEPaMSim:
         self._user_wrench[:3] = force
         self._user_wrench[3:] = torque
 
+    @property
+    def hand_wrench_buffer(self) -> np.ndarray:
+        """The held user wrench on the hand (6,): force (N, at its centre) then moment (N m), F0; the
+        array itself (it never moves): writing to it is :meth:`set_hand_wrench` without the call
+        (the control loop's fast path, ``haptics._profile_kernels``)."""
+        return self._user_wrench
+
+    @property
+    def hand_anchor_buffers(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(position (3,) m, twist (6,): omega rad/s then v m/s)`` of the mocap anchor, F0: the arrays
+        :meth:`set_hand_anchor` writes (a view into ``MjData`` and the held twist; they never move)."""
+        return self._views["anchor_pos"], self._anchor_vel
+
     def set_hand_anchor(self, position, rotation=None, velocity=None, angular_velocity=None) -> None:
         """Move the mocap anchor the arm spring pulls the hand toward (F0; m, 3x3, m/s, rad/s).
 
