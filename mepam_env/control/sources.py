@@ -166,6 +166,8 @@ class CameraPose(PoseSource):
         self._pending.clear()
         self._next_frame = 1  # frame 0 is the calibration at reset (X_hat = truth)
         self._t0 = t_s
+        self._next_capture_s = self._t0 + self._next_frame * (1.0 / self.rate_hz)
+        self._next_arrival_s = math.inf
         self.frame_time_s = t_s
 
     @property
@@ -179,10 +181,14 @@ class CameraPose(PoseSource):
 
     def update(self, t_s, truth, q, sim=None):
         eps = 1e-9
+        if self._next_capture_s > t_s + eps and self._next_arrival_s > t_s + eps:  # no frame taken or due
+            self.age_s = t_s - self.frame_time_s
+            return
         period = 1.0 / self.rate_hz
         while self._t0 + self._next_frame * period <= t_s + eps:
             self._pending.append((t_s + self.latency_s, t_s, self.measure(truth, sim), self._reference(q)))
             self._next_frame += 1
+        self._next_capture_s = self._t0 + self._next_frame * period  # the loop's test, kept for the steps between
         while self._pending and self._pending[0][0] <= t_s + eps:
             _, captured, (ok, b, rot, pl, lines), ref = self._pending.popleft()
             self.reason = "ok" if ok else "estimate"
@@ -193,6 +199,7 @@ class CameraPose(PoseSource):
                 self.frame_time_s = captured
             self.lines = lines
             self._status(ok, t_s)
+        self._next_arrival_s = self._pending[0][0] if self._pending else math.inf
         self.age_s = t_s - self.frame_time_s
 
     def _reference(self, q):
