@@ -129,10 +129,12 @@ def measure_speed(configs: list[dict], seed: int = 0) -> list[dict]:
 # ---- where a step's time goes ----------------------------------------------------------
 
 PROFILED_CALLS = (  # (object path on the unwrapped env, method): the public callees of env.step
-    ("sim", "step_clipped"), ("scenario", "apply"), ("source", "update"), ("controller", "begin"),
-    ("controller", "torques"), ("physics", "step_state"), ("physics", "platform_pose"), ("physics", "diverged"),
-    ("source", "pose"),
+    ("sim", "step_clipped"), ("scenario", "apply"), ("source", "update"), ("controller", "render"),
+    ("controller", "begin"), ("controller", "torques"), ("physics", "step_state"), ("physics", "platform_pose"),
+    ("physics", "diverged"), ("source", "pose"), ("physics", "user_port_sample"), ("user_port", "sample"),
 )
+"""(``controller.render`` is the compiled control step of the default path; ``begin`` and
+``torques`` run on the Python path: passivity control or a user's ``VirtualEnv``.)"""
 
 
 def profile_step(kwargs: dict, steps: int, seed: int = 0) -> list[dict]:
