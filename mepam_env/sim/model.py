@@ -79,257 +79,31 @@ the simulator's leg-camera renders draw only that group, without multisampling
 (:class:`SimOptions` ``leg_camera_scene``, ``leg_camera_offsamples``). The links are drawn as 512-facet prisms whose silhouette is centred
 on the true radius (edge bias <= 1e-3 px at 0.1 m, :func:`facet_sagitta_px`);
 other primitives use ``SimOptions.cylinder_slices`` facets.
+
+This module is the builder; its pieces: the settings and colours (:mod:`.options`), the leg frames,
+pivots and meshes (:mod:`.leg_geometry`), the ``MjSpec`` building blocks (:mod:`.spec_parts`) and
+the cameras (:mod:`.cameras`); their names stay importable from here.
 """
 
 from __future__ import annotations
-
-import math
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from ..geometry import DeviceGeometry
-from ..kinematics.home import home_pose
 from .. import validation as _v
 from ..params import DEFAULT_PARAMS, MEPaMParams
-from ..pose import Pose
 from ..vision.camera import PinholeCamera
+from .cameras import add_leg_camera, add_overview_camera, mujoco_camera_rotation
 from .hand import DEFAULT_HAND, HandParams
+from .leg_geometry import (LEGS, facet_sagitta_px, leg_mesh_radius, leg_mesh_vertices, leg_rotation, mat2quat,
+                           pivot_point, ujoint_offset)
+from .options import (ARM_RGBA, BASE_RGBA, DEFAULT_OPTIONS, FLOOR_RGBA, HAND_GEOM_GROUP, HAND_RGBA, INTEGRATORS,
+                      LEG_CAMERA_SCENES, LEG_GEOM_GROUP, LEG_RGBA, PLATFORM_RGBA, PULLEY_RGBA, SITE_GROUP, SLEEVE_RGBA,
+                      UJOINT_RGBA, SimOptions)
+from .spec_parts import QUAT_Y_TO_Z, box_inertia, geom, hinge, poly, set_inertial
 
-LEGS = (1, 2, 3)
 DEFAULT_CAMERA = PinholeCamera()
-
-# ---- colours (rgba) -------------------------------------------------------------
-LEG_RGBA = (1.0, 1.0, 1.0, 1.0)
-ARM_RGBA = (0.10, 0.16, 0.42, 1.0)
-PULLEY_RGBA = (0.30, 0.12, 0.35, 1.0)
-SLEEVE_RGBA = (0.35, 0.22, 0.05, 1.0)
-UJOINT_RGBA = (0.05, 0.30, 0.20, 1.0)
-PLATFORM_RGBA = (0.45, 0.08, 0.06, 1.0)
-BASE_RGBA = (0.18, 0.18, 0.20, 1.0)
-HAND_RGBA = (0.85, 0.65, 0.52, 0.6)
-FLOOR_RGBA = (0.12, 0.12, 0.14, 1.0)
-
-HAND_GEOM_GROUP = 3
-"""Geom group of the hand (hidden by default: MuJoCo shows groups 0-2)."""
-SITE_GROUP = 4
-"""Site group of every site (never drawn)."""
-LEG_GEOM_GROUP = 2
-"""Geom group of the three cylindrical links (``leg{i}_cylinder``): the only geoms the leg camera
-draws with ``SimOptions.leg_camera_scene="legs"``."""
-LEG_CAMERA_SCENES = ("legs", "all")
-
-
-@dataclass(frozen=True)
-class SimOptions:
-    """Numerical and cosmetic settings of the simulation (not device parameters).
-
-    Attributes:
-        timestep_s: physics time step (s).
-        integrator: MuJoCo integrator name (``"implicitfast"``, ``"Euler"``, ``"implicit"``, ``"RK4"``).
-        iterations, ls_iterations: Newton solver and line-search iteration caps.
-        tolerance: solver tolerance (relative cost improvement).
-        eq_solref, eq_solimp: softness of the loop and belt equality constraints;
-            ``eq_solref=None`` means ``(2 timestep_s, 0.5)`` (see :meth:`equality_solref`).
-        limit_solref: softness of joint limits (universal joints, sleeves).
-        passive_damping_nms: viscous damping on every passive hinge (N m s/rad)
-            and slide (N s/m) of the legs.
-        pulley_mass_kg, pulley_radius_m: sun pulley (disc) inertia.
-        ujoint_mass_kg, ujoint_radius_m: each universal-joint piece (cross, end), as a sphere.
-        leg_facets: facets of the cylindrical links, drawn as an N-gon prism mesh
-            (:func:`leg_mesh_vertices`, bound :func:`facet_sagitta_px`).
-        cylinder_slices: facets of every other (cosmetic) primitive (``visual.quality.numslices``).
-        offsamples: multisamples of offscreen rendering (anti-aliasing) of every camera but the
-            leg camera (``overview``, videos).
-        leg_camera_offsamples: multisamples of the leg camera's renders (``render_camera``, and
-            ``render("leg_camera")``), at every size. Default 0: no anti-aliasing, 3-4x faster
-            with llvmpipe; with the rolled camera each edge's staircase still locates it to a
-            few thousandths of a pixel (the fit averages the pixel-phase along the edge), as
-            accurately as 4 samples (v0's value; the README's vision section has both).
-        leg_camera_scene: what the leg camera draws: ``"legs"`` (default), only the three
-            cylindrical links (geom group :data:`LEG_GEOM_GROUP`), what the estimator needs and
-            the cheapest to render; ``"all"``, every part (arms, sleeves, platform occlude the
-            legs, as a real camera would see them; v0's images).
-        sleeve_length_m, sleeve_radius_factor: sleeve drawn around the link at B_i.
-    """
-
-    timestep_s: float = 1e-3
-    integrator: str = "implicit"
-    iterations: int = 100
-    ls_iterations: int = 50
-    tolerance: float = 1e-10
-    eq_solref: tuple[float, float] | None = None
-    eq_solimp: tuple[float, float, float, float, float] = (0.9999, 0.9999, 0.001, 0.5, 2.0)
-    limit_solref: tuple[float, float] = (0.005, 1.0)
-    passive_damping_nms: float = 1e-5
-    pulley_mass_kg: float = 0.02
-    pulley_radius_m: float = 0.02
-    ujoint_mass_kg: float = 0.005
-    ujoint_radius_m: float = 0.008
-    leg_facets: int = 512
-    cylinder_slices: int = 48
-    offsamples: int = 4
-    leg_camera_offsamples: int = 0
-    leg_camera_scene: str = "legs"
-    sleeve_length_m: float = 0.03
-    sleeve_radius_factor: float = 1.5
-
-    def __post_init__(self) -> None:
-        if not self.timestep_s > 0.0:
-            raise ValueError(f"SimOptions.timestep_s must be > 0 s, got {self.timestep_s!r}")
-        if self.integrator not in _INTEGRATORS:
-            raise ValueError(f"SimOptions.integrator must be one of {sorted(_INTEGRATORS)}, got {self.integrator!r}")
-        if not 3 <= int(self.cylinder_slices) <= 1024:
-            raise ValueError(f"SimOptions.cylinder_slices must be in [3, 1024], got {self.cylinder_slices!r}")
-        if not 8 <= int(self.leg_facets) <= 8192:
-            raise ValueError(f"SimOptions.leg_facets must be in [8, 8192], got {self.leg_facets!r}")
-        for name in ("pulley_mass_kg", "pulley_radius_m", "ujoint_mass_kg", "ujoint_radius_m", "sleeve_length_m"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"SimOptions.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("offsamples", "leg_camera_offsamples"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or int(v) != v or not 0 <= v <= 16:
-                raise ValueError(f"SimOptions.{name} must be an integer in [0, 16], got {v!r}")
-        if self.leg_camera_scene not in LEG_CAMERA_SCENES:
-            raise ValueError(f"SimOptions.leg_camera_scene must be one of {LEG_CAMERA_SCENES}, "
-                             f"got {self.leg_camera_scene!r}")
-        if self.sleeve_radius_factor <= 1.0:
-            raise ValueError("SimOptions.sleeve_radius_factor must be > 1 (the sleeve surrounds the link)")
-
-    def equality_solref(self) -> tuple[float, float]:
-        """``solref`` of the equalities: by default ``(2 dt, 0.5)``.
-
-        MuJoCo drives a violated constraint with ``a_ref = -b v - k r``,
-        ``b = 2 / (d tc)``, ``k = 1 / (d tc zeta)^2`` (d ~ 1 the impedance). With the
-        semi-implicit integration of one step, ``tc = 2 dt`` and ``zeta = 0.5`` give
-        ``b dt = 1`` and ``k dt^2 = 1``: both eigenvalues of the error dynamics are 0
-        (deadbeat), the stiffest stable choice; the residual steady violation is
-        about ``(1 - d) a0 dt^2`` (a0 the unconstrained acceleration along the
-        constraint), i.e. ~1e-6 rad at the belt of a loaded light sun pulley.
-        """
-        if self.eq_solref is not None:
-            return tuple(float(v) for v in self.eq_solref)
-        return (2.0 * self.timestep_s, 0.5)
-
-
-_INTEGRATORS = {
-    "Euler": mujoco.mjtIntegrator.mjINT_EULER,
-    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
-    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-}
-DEFAULT_OPTIONS = SimOptions()
-
-
-# ---- small helpers ----------------------------------------------------------------
-def mat2quat(rot: np.ndarray) -> np.ndarray:
-    """MuJoCo quaternion (w, x, y, z) of a rotation matrix."""
-    q = np.empty(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(rot, dtype=np.float64).reshape(9))
-    return q
-
-
-def leg_rotation(params: MEPaMParams, i: int) -> np.ndarray:
-    """Rotation of leg frame F_i in F0 (columns x_i, y_i, z_i), ``i`` in 1..3."""
-    _, x, y, z = params.leg_frames()
-    return np.column_stack([x[i - 1], y[i - 1], z[i - 1]])
-
-
-def pivot_point(params: MEPaMParams | DeviceGeometry, i: int) -> np.ndarray:
-    """Arm-A pivot of leg ``i`` in F0: ``O_i + w_x x_i + w_z z_i`` (m)."""
-    if isinstance(params, DeviceGeometry):
-        return params.legs[i - 1].pivot()
-    o, x, _, z = params.leg_frames()
-    return o[i - 1] + params.pivot_x_m * x[i - 1] + params.pivot_z_m * z[i - 1]
-
-
-def ujoint_offset(params: MEPaMParams, i: int) -> np.ndarray:
-    """Fixed rotation ``R_off_i = R_i^T R_home`` of the platform (or ``leg{i}_uend``) in the
-    universal joint's outer frame: the joint angles are zero at the home pose with
-    the cylindrical hinge's sleeve frame aligned with F_i."""
-    return leg_rotation(params, i).T @ home_pose().rotation
-
-
-def facet_sagitta_px(camera: PinholeCamera, params: MEPaMParams, facets: int, distance_m: float) -> float:
-    """Largest edge error (px) due to drawing a leg as an N-gon prism (N = ``facets``).
-
-    The silhouette of the prism of vertex radius ``R_v`` (:func:`leg_mesh_radius`)
-    lies between ``R_v cos(pi/N)`` and ``R_v`` from the axis, i.e. within
-    ``+-R_v (1 - cos(pi/N)) / 2`` of R, so an edge of a leg whose axis is
-    ``distance_m`` from the camera moves by at most
-    ``f R_v (1 - cos(pi/N)) / (2 distance_m)`` px (f the larger focal length).
-    For N = 512, R = 10 mm, f = 1000 px and 0.1 m: 1e-3 px.
-    """
-    f = max(camera.fx_px, camera.fy_px)
-    return f * leg_mesh_radius(params, facets) * (1.0 - math.cos(math.pi / facets)) / (2.0 * distance_m)
-
-
-def _poly(linear: float) -> np.ndarray:
-    """MuJoCo 4 stiffness/damping coefficients: the linear term only (no higher-order terms)."""
-    return np.array([float(linear), 0.0, 0.0])
-
-
-def leg_mesh_radius(params: MEPaMParams, facets: int) -> float:
-    """Vertex radius of the leg prism: ``2 R / (1 + cos(pi/N))``, so that its silhouette,
-    which lies between ``R_v cos(pi/N)`` and ``R_v`` from the axis, is centred on R."""
-    return 2.0 * params.leg_radius_m / (1.0 + math.cos(math.pi / facets))
-
-
-def leg_mesh_vertices(params: MEPaMParams, facets: int, leg=None) -> np.ndarray:
-    """(2N, 3) vertices of the cylindrical link in its frame: an N-gon prism of axis +y
-    from 0 to ``link_length_m`` (the compiler takes the convex hull); ``leg`` (a
-    LegGeometry) overrides the radius and length."""
-    a = 2.0 * math.pi * np.arange(facets) / facets
-    rv = leg_mesh_radius(params if leg is None else leg, facets)
-    ring = np.column_stack([rv * np.cos(a), np.zeros(facets), rv * np.sin(a)])
-    top = ring + np.array([0.0, params.link_length_m if leg is None else leg.link_length_m, 0.0])
-    return np.vstack([ring, top])
-
-
-def _box_inertia(m: float, a: float, b: float, c: float) -> list[float]:
-    """Principal inertia of a box of sides a, b, c along x, y, z."""
-    return [m * (b * b + c * c) / 12.0, m * (a * a + c * c) / 12.0, m * (a * a + b * b) / 12.0]
-
-
-def _set_inertial(body, mass: float, ipos, inertia) -> None:
-    body.mass = float(mass)
-    body.ipos = np.asarray(ipos, dtype=float)
-    body.inertia = np.asarray(inertia, dtype=float)
-    body.explicitinertial = True
-
-
-def _geom(body, name: str, gtype, size, material: str, pos=(0, 0, 0), quat=None, fromto=None, group: int = 0):
-    g = body.add_geom(name=name, type=gtype, size=list(size) + [0.0] * (3 - len(size)))
-    if fromto is not None:
-        g.fromto = np.asarray(fromto, dtype=float)
-    else:
-        g.pos = np.asarray(pos, dtype=float)
-        if quat is not None:
-            g.quat = np.asarray(quat, dtype=float)
-    g.material = material
-    g.contype = 0
-    g.conaffinity = 0
-    g.group = group
-    g.mass = 0.0  # inertia is explicit on every body
-    return g
-
-
-_QUAT_Y_TO_Z = mat2quat(np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]]))  # rotates local z onto +y
-
-
-def _hinge(body, name: str, axis, damping: float, armature: float = 0.0, limit: float | None = None, solref=None):
-    j = body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=np.asarray(axis, dtype=float))
-    j.damping = _poly(damping)
-    j.armature = float(armature)
-    if limit is not None:
-        j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-        j.range = np.array([-limit, limit])
-        if solref is not None:
-            j.solref_limit = np.asarray(solref, dtype=float)
-    else:
-        j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
-    return j
 
 
 # ---- builder ------------------------------------------------------------------------
@@ -410,7 +184,7 @@ def build_spec(
     for site in s.sites:
         site.group = SITE_GROUP
     add_leg_camera(s, cam)
-    _add_overview_camera(s)
+    add_overview_camera(s)
     return s
 
 
@@ -429,7 +203,7 @@ def build_model(
 def _set_options(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions) -> None:
     opt = s.option
     opt.timestep = o.timestep_s
-    opt.integrator = _INTEGRATORS[o.integrator]
+    opt.integrator = INTEGRATORS[o.integrator]
     opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
     opt.iterations = int(o.iterations)
     opt.ls_iterations = int(o.ls_iterations)
@@ -497,34 +271,34 @@ def _add_leg(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, i: int, geometry: 
 
     # motor housing (static decoration under the pivot, outside the leg plane)
     base = wb.add_body(name=f"leg{i}_base", pos=pivot, quat=quat)
-    _geom(base, f"leg{i}_motor", cyl, [0.018, 0.02], "base", pos=(0, -0.045, 0), quat=_QUAT_Y_TO_Z)
+    geom(base, f"leg{i}_motor", cyl, [0.018, 0.02], "base", pos=(0, -0.045, 0), quat=QUAT_Y_TO_Z)
 
     # sun pulley: own hinge on the same axis, drawn just outside the arm plane
     sun = wb.add_body(name=f"leg{i}_sun", pos=pivot, quat=quat)
-    _set_inertial(sun, o.pulley_mass_kg, (0, 0, 0),
+    set_inertial(sun, o.pulley_mass_kg, (0, 0, 0),
                   [0.25 * o.pulley_mass_kg * o.pulley_radius_m**2, 0.5 * o.pulley_mass_kg * o.pulley_radius_m**2,
                    0.25 * o.pulley_mass_kg * o.pulley_radius_m**2])
-    _hinge(sun, f"leg{i}_sun", axis, p.joint_damping_nms, p.motor_armature_kgm2 * p.belt_ratio_b**2)
-    _geom(sun, f"leg{i}_sun_pulley", cyl, [o.pulley_radius_m, 0.004], "pulley", pos=(0, -0.016, 0), quat=_QUAT_Y_TO_Z)
-    _geom(sun, f"leg{i}_sun_mark", box, [0.6 * o.pulley_radius_m, 0.0045, 0.002], "base",
+    hinge(sun, f"leg{i}_sun", axis, p.joint_damping_nms, p.motor_armature_kgm2 * p.belt_ratio_b**2)
+    geom(sun, f"leg{i}_sun_pulley", cyl, [o.pulley_radius_m, 0.004], "pulley", pos=(0, -0.016, 0), quat=QUAT_Y_TO_Z)
+    geom(sun, f"leg{i}_sun_mark", box, [0.6 * o.pulley_radius_m, 0.0045, 0.002], "base",
           pos=(0.4 * o.pulley_radius_m, -0.016, 0))
 
     # lever arm A (lower motor)
     arm_a = wb.add_body(name=f"leg{i}_arm_a", pos=pivot, quat=quat)
-    _set_inertial(arm_a, p.arm_a_mass_kg, (0.5 * d1, 0, 0), _box_inertia(p.arm_a_mass_kg, d1, arm_t, arm_w))
-    _hinge(arm_a, f"leg{i}_arm_a", axis, p.joint_damping_nms, p.motor_armature_kgm2 * p.belt_ratio_a**2)
-    _geom(arm_a, f"leg{i}_arm_a", box, [0.5 * d1, 0.5 * arm_t, 0.5 * arm_w], "arm", pos=(0.5 * d1, -0.006, 0))
+    set_inertial(arm_a, p.arm_a_mass_kg, (0.5 * d1, 0, 0), box_inertia(p.arm_a_mass_kg, d1, arm_t, arm_w))
+    hinge(arm_a, f"leg{i}_arm_a", axis, p.joint_damping_nms, p.motor_armature_kgm2 * p.belt_ratio_a**2)
+    geom(arm_a, f"leg{i}_arm_a", box, [0.5 * d1, 0.5 * arm_t, 0.5 * arm_w], "arm", pos=(0.5 * d1, -0.006, 0))
 
     # lever arm B, hinged at arm A's end (relative angle phi_B = theta_B - theta_A)
     arm_b = arm_a.add_body(name=f"leg{i}_arm_b", pos=[d1, 0, 0])
-    _set_inertial(arm_b, p.arm_b_mass_kg, (0.5 * d2, 0, 0), _box_inertia(p.arm_b_mass_kg, d2, arm_t, arm_w))
-    _hinge(arm_b, f"leg{i}_arm_b", axis, o.passive_damping_nms)
-    _geom(arm_b, f"leg{i}_arm_b", box, [0.5 * d2, 0.5 * arm_t, 0.5 * arm_w], "arm", pos=(0.5 * d2, 0.006, 0))
+    set_inertial(arm_b, p.arm_b_mass_kg, (0.5 * d2, 0, 0), box_inertia(p.arm_b_mass_kg, d2, arm_t, arm_w))
+    hinge(arm_b, f"leg{i}_arm_b", axis, o.passive_damping_nms)
+    geom(arm_b, f"leg{i}_arm_b", box, [0.5 * d2, 0.5 * arm_t, 0.5 * arm_w], "arm", pos=(0.5 * d2, 0.006, 0))
 
     # cylindrical link fixed at A_i along +y_i
     link = arm_b.add_body(name=f"leg{i}_link", pos=[d2, 0, 0])
     ro, ri = R, max(R - 0.001, 0.0)
-    _set_inertial(link, p.link_mass_kg, (0, 0.5 * L, 0),
+    set_inertial(link, p.link_mass_kg, (0, 0.5 * L, 0),
                   [p.link_mass_kg * (3 * (ro**2 + ri**2) + L**2) / 12.0, 0.5 * p.link_mass_kg * (ro**2 + ri**2),
                    p.link_mass_kg * (3 * (ro**2 + ri**2) + L**2) / 12.0])
     g = link.add_geom(name=f"leg{i}_cylinder", type=mujoco.mjtGeom.mjGEOM_MESH,
@@ -545,32 +319,32 @@ def _add_leg(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, i: int, geometry: 
     # sleeve: slide along y (l_i) and cylindrical rotation about y (psi_i)
     sleeve = link.add_body(name=f"leg{i}_sleeve", pos=[0, 0, 0])
     ls, rs = o.sleeve_length_m, o.sleeve_radius_factor * R
-    _set_inertial(sleeve, p.sleeve_mass_kg, (0, 0, 0),
+    set_inertial(sleeve, p.sleeve_mass_kg, (0, 0, 0),
                   [p.sleeve_mass_kg * (3 * rs**2 + ls**2) / 12.0, 0.5 * p.sleeve_mass_kg * rs**2,
                    p.sleeve_mass_kg * (3 * rs**2 + ls**2) / 12.0])
     sl = sleeve.add_joint(name=f"leg{i}_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=np.array([0.0, 1.0, 0.0]))
-    sl.damping = _poly(o.passive_damping_nms)
+    sl.damping = poly(o.passive_damping_nms)
     sl.limited = mujoco.mjtLimited.mjLIMITED_TRUE
     sl.range = np.array([0.0, L])
     sl.solref_limit = np.asarray(o.limit_solref, dtype=float)
-    _hinge(sleeve, f"leg{i}_cyl", (0.0, 1.0, 0.0), o.passive_damping_nms)
-    _geom(sleeve, f"leg{i}_sleeve", cyl, [rs], "sleeve", fromto=(0, -0.5 * ls, 0, 0, 0.5 * ls, 0))
+    hinge(sleeve, f"leg{i}_cyl", (0.0, 1.0, 0.0), o.passive_damping_nms)
+    geom(sleeve, f"leg{i}_sleeve", cyl, [rs], "sleeve", fromto=(0, -0.5 * ls, 0, 0, 0.5 * ls, 0))
 
     # universal joint: first axis = sleeve x, second = platform normal
     mu, ru = o.ujoint_mass_kg, o.ujoint_radius_m
     cross = sleeve.add_body(name=f"leg{i}_ucross", pos=[0, 0, 0])
-    _set_inertial(cross, mu, (0, 0, 0), [0.4 * mu * ru**2] * 3)
-    _hinge(cross, f"leg{i}_u1", (1.0, 0.0, 0.0), o.passive_damping_nms, limit=p.universal_limit_rad,
+    set_inertial(cross, mu, (0, 0, 0), [0.4 * mu * ru**2] * 3)
+    hinge(cross, f"leg{i}_u1", (1.0, 0.0, 0.0), o.passive_damping_nms, limit=p.universal_limit_rad,
            solref=o.limit_solref)
-    _geom(cross, f"leg{i}_ucross", cyl, [0.3 * ru, 1.6 * rs], "ujoint",
+    geom(cross, f"leg{i}_ucross", cyl, [0.3 * ru, 1.6 * rs], "ujoint",
           quat=mat2quat(np.array([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])))  # along x
     if i == 1:
         return cross
     uend = cross.add_body(name=f"leg{i}_uend", pos=[0, 0, 0], quat=mat2quat(ujoint_offset(kin, i)))
-    _set_inertial(uend, mu, (0, 0, 0), [0.4 * mu * ru**2] * 3)
-    _hinge(uend, f"leg{i}_u2", ujoint_offset(kin, i).T @ np.array([0.0, 0.0, 1.0]), o.passive_damping_nms,
+    set_inertial(uend, mu, (0, 0, 0), [0.4 * mu * ru**2] * 3)
+    hinge(uend, f"leg{i}_u2", ujoint_offset(kin, i).T @ np.array([0.0, 0.0, 1.0]), o.passive_damping_nms,
            limit=p.universal_limit_rad, solref=o.limit_solref)
-    _geom(uend, f"leg{i}_uend", mujoco.mjtGeom.mjGEOM_SPHERE, [ru], "ujoint")
+    geom(uend, f"leg{i}_uend", mujoco.mjtGeom.mjGEOM_SPHERE, [ru], "ujoint")
     uend.add_site(name=f"leg{i}_B", pos=np.zeros(3))
     return uend
 
@@ -590,8 +364,8 @@ def _add_platform(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, cross, kin=No
     plat = cross.add_body(name="platform", pos=[0, 0, 0], quat=mat2quat(off))
     d3, m = p.platform_side_m, p.platform_mass_kg
     c = kin.centroid_local()
-    _set_inertial(plat, m, c, [m * d3 * d3 / 24.0, m * d3 * d3 / 24.0, m * d3 * d3 / 12.0])
-    _hinge(plat, "leg1_u2", off.T @ np.array([0.0, 0.0, 1.0]), o.passive_damping_nms,
+    set_inertial(plat, m, c, [m * d3 * d3 / 24.0, m * d3 * d3 / 24.0, m * d3 * d3 / 12.0])
+    hinge(plat, "leg1_u2", off.T @ np.array([0.0, 0.0, 1.0]), o.passive_damping_nms,
            limit=p.universal_limit_rad, solref=o.limit_solref)
     thickness = 0.006
     mesh = s.add_mesh(name="platform_plate")
@@ -601,8 +375,8 @@ def _add_platform(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, cross, kin=No
     for k, bk in enumerate(kin.platform_vertices_local(), start=1):
         plat.add_site(name=f"platform_B{k}", pos=np.asarray(bk, dtype=float))
         if k > 1:
-            _geom(plat, f"platform_ujoint{k}", mujoco.mjtGeom.mjGEOM_SPHERE, [o.ujoint_radius_m], "ujoint", pos=bk)
-    _geom(plat, "platform_ujoint1", mujoco.mjtGeom.mjGEOM_SPHERE, [o.ujoint_radius_m], "ujoint")
+            geom(plat, f"platform_ujoint{k}", mujoco.mjtGeom.mjGEOM_SPHERE, [o.ujoint_radius_m], "ujoint", pos=bk)
+    geom(plat, "platform_ujoint1", mujoco.mjtGeom.mjGEOM_SPHERE, [o.ujoint_radius_m], "ujoint")
     return plat
 
 
@@ -611,24 +385,24 @@ def _add_hand(s: mujoco.MjSpec, p: MEPaMParams, h: HandParams, o: SimOptions, pl
     c = (p if kin is None else kin).centroid_local()
     handle = plat.add_body(name="handle", pos=np.asarray(c, dtype=float))
     handle.add_site(name="handle", pos=np.zeros(3), size=np.array([0.004, 0, 0]))
-    _geom(handle, "handle_knob", mujoco.mjtGeom.mjGEOM_CYLINDER, [0.008], "platform", fromto=(0, 0, 0, 0, 0, 0.03))
+    geom(handle, "handle_knob", mujoco.mjtGeom.mjGEOM_CYLINDER, [0.008], "platform", fromto=(0, 0, 0, 0, 0, 0.03))
     hand = handle.add_body(name="hand", pos=np.zeros(3))
-    _set_inertial(hand, h.hand_mass_kg, (0, 0, 0), [h.hand_inertia_kgm2] * 3)
+    set_inertial(hand, h.hand_mass_kg, (0, 0, 0), [h.hand_inertia_kgm2] * 3)
     for name, ax in (("hand_x", (1.0, 0, 0)), ("hand_y", (0, 1.0, 0)), ("hand_z", (0, 0, 1.0))):
         j = hand.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=np.asarray(ax))
-        j.stiffness = _poly(h.hand_stiffness_n_per_m)
-        j.damping = _poly(h.hand_damping_ns_per_m)
+        j.stiffness = poly(h.hand_stiffness_n_per_m)
+        j.damping = poly(h.hand_damping_ns_per_m)
         j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
     ball = hand.add_joint(name="hand_ball", type=mujoco.mjtJoint.mjJNT_BALL)
-    ball.stiffness = _poly(h.hand_rot_stiffness_nm_per_rad)
-    ball.damping = _poly(h.hand_rot_damping_nms_per_rad)
+    ball.stiffness = poly(h.hand_rot_stiffness_nm_per_rad)
+    ball.damping = poly(h.hand_rot_damping_nms_per_rad)
     ball.limited = mujoco.mjtLimited.mjLIMITED_FALSE
-    _geom(hand, "hand", mujoco.mjtGeom.mjGEOM_SPHERE, [h.hand_radius_m], "hand", pos=(0, 0, h.hand_radius_m),
+    geom(hand, "hand", mujoco.mjtGeom.mjGEOM_SPHERE, [h.hand_radius_m], "hand", pos=(0, 0, h.hand_radius_m),
           group=HAND_GEOM_GROUP)
     hand.add_site(name="hand_center", pos=np.zeros(3))
 
     anchor = s.worldbody.add_body(name="hand_anchor", mocap=True, pos=np.array([0.0, 0.0, 0.3]))
-    _geom(anchor, "hand_anchor", mujoco.mjtGeom.mjGEOM_SPHERE, [0.01], "hand", group=HAND_GEOM_GROUP)
+    geom(anchor, "hand_anchor", mujoco.mjtGeom.mjGEOM_SPHERE, [0.01], "hand", group=HAND_GEOM_GROUP)
 
     for name, stype in (("handle_force", mujoco.mjtSensor.mjSENS_FORCE),
                         ("handle_torque", mujoco.mjtSensor.mjSENS_TORQUE)):
@@ -650,46 +424,10 @@ def _add_hand(s: mujoco.MjSpec, p: MEPaMParams, h: HandParams, o: SimOptions, pl
                  objname="platform")
 
 
-def mujoco_camera_rotation(camera: PinholeCamera) -> np.ndarray:
-    """MuJoCo camera frame in F0 for a PinholeCamera: MuJoCo looks along its -z with
-    image-up +y, the pinhole has z forward and y down, so ``R_mj = R_cam diag(1, -1, -1)``."""
-    return camera.camera_to_f0 @ np.diag([1.0, -1.0, -1.0])
-
-
-def add_leg_camera(s: mujoco.MjSpec, camera: PinholeCamera, name: str = "leg_camera"):
-    """Add a MuJoCo camera that reproduces ``camera`` exactly.
-
-    Intrinsics are given in pixels with ``sensor_size = resolution`` (one length
-    unit per pixel). MuJoCo's ``principal_pixel`` is the principal point's offset
-    from the image centre with x to the left and y up (its frustum is
-    ``left = (W/2 - c_x')/f``, ``right = (W/2 + c_x')/f`` in the camera's x, and
-    ``top = (H/2 - c_y')/f``, ``bottom = -(H/2 + c_y')/f`` in its y), so for a
-    principal point ``(c_x, c_y)`` from the top-left corner (y down)
-    ``principal_pixel = (W/2 - c_x, H/2 - c_y)``; the default ``(1024, 768)`` of a
-    2048 x 1536 image gives ``(0, 0)``. Checked by rendering markers in the tests.
-    """
-    behind = camera.position_m - 0.013 * camera.camera_to_f0[:, 2]  # housing behind the lens, out of view
-    _geom(s.worldbody, f"{name}_housing", mujoco.mjtGeom.mjGEOM_BOX, [0.015, 0.012, 0.012], "base", pos=behind,
-          quat=mat2quat(camera.camera_to_f0))
-    c = s.worldbody.add_camera(name=name)
-    c.pos = np.asarray(camera.position_m, dtype=float)
-    c.quat = mat2quat(mujoco_camera_rotation(camera))
-    w, h = camera.width_px, camera.height_px
-    c.resolution = np.array([w, h])
-    c.sensor_size = np.array([float(w), float(h)])
-    c.focal_pixel = np.array([camera.fx_px, camera.fy_px])
-    c.principal_pixel = np.array([0.5 * w - camera.cx_px, 0.5 * h - camera.cy_px])
-    return c
-
-
-def _add_overview_camera(s: mujoco.MjSpec) -> None:
-    """Outside camera ``overview`` for human-facing renders, looking at the device."""
-    pos = np.array([0.36, -0.52, 0.40])
-    target = np.array([0.0, 0.0, 0.12])
-    f = target - pos
-    f /= np.linalg.norm(f)
-    x = np.cross(f, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    y = np.cross(-f, x)
-    c = s.worldbody.add_camera(name="overview", pos=pos, quat=mat2quat(np.column_stack([x, y, -f])))
-    c.fovy = 40.0
+__all__ = [  # the builder, and the names its modules held before the split (re-exported)
+    "build_spec", "build_model", "DEFAULT_CAMERA", "LEGS", "SimOptions", "DEFAULT_OPTIONS", "INTEGRATORS",
+    "LEG_CAMERA_SCENES", "HAND_GEOM_GROUP", "SITE_GROUP", "LEG_GEOM_GROUP", "LEG_RGBA", "ARM_RGBA", "PULLEY_RGBA",
+    "SLEEVE_RGBA", "UJOINT_RGBA", "PLATFORM_RGBA", "BASE_RGBA", "HAND_RGBA", "FLOOR_RGBA", "mat2quat", "leg_rotation",
+    "pivot_point", "ujoint_offset", "facet_sagitta_px", "leg_mesh_radius", "leg_mesh_vertices",
+    "mujoco_camera_rotation", "add_leg_camera",
+]
