@@ -123,6 +123,19 @@ def round_trip(n_devices: int, n_cal: int) -> dict:
     return {"max_param_error": worst, "parameter": worst_name, "its_std_error": worst_std, "devices": n_devices}
 
 
+def _load_partial(path: Path, n_cal: int, n_test: int) -> list[dict]:
+    """Image-source results of devices 0, 1, ... already in ``path`` (``--resume``), if they were run
+    with the same numbers of poses; [] otherwise."""
+    if not path.exists():
+        return []
+    saved = json.loads(path.read_text())
+    if not isinstance(saved, dict) or saved.get("poses") != n_cal or saved.get("test_poses") != n_test:
+        print(f"{path.name}: other pose counts, not resumed", flush=True)
+        return []
+    print(f"{path.name}: resuming after {len(saved['devices'])} devices", flush=True)
+    return list(saved["devices"])
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("results/calibration"), help="output directory")
     parser.add_argument("--devices", type=int, default=20)
@@ -134,6 +147,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--image-devices", type=int, default=None,
                         help="devices for the 'image' source (default: --devices)")
     parser.add_argument("--quick", action="store_true", help="3 devices x 20 poses")
+    parser.add_argument("--resume", action="store_true",
+                        help="image source: keep the devices already in partial_<case>_image.json (written after "
+                             "every device) and run the rest")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -151,9 +167,15 @@ def run(args: argparse.Namespace) -> int:
                 res[s].append(v)
         if "image" in args.sources:
             n_img = min(n_dev, args.image_devices or n_dev)
-            for k in R.progress(range(n_img), f"calibration {case} images"):
+            partial = out / f"partial_{case}_image.json"
+            res["image"] = _load_partial(partial, n_cal, n_test) if args.resume else []
+            for k in R.progress(range(len(res["image"]), n_img), f"calibration {case} images"):
                 res["image"].append(device_result(errors, k, ("image",), n_cal, n_test)["image"])
-                R.write_text(out / f"partial_{case}_image.json", json.dumps(res["image"], indent=1))
+                R.write_text(partial, json.dumps({"poses": n_cal, "test_poses": n_test, "devices": res["image"]},
+                                                 indent=1))
+                print(f"{case} image device {k}: after / before "
+                      f"{res['image'][-1]['after_m'] / res['image'][-1]['before_m']:.3f}", flush=True)
+            res["image"] = res["image"][:n_img]
         per[case] = res
         for s, lst in res.items():
             if not lst:
