@@ -364,8 +364,9 @@ class EncoderMeasurement:
     ``vertices`` (3, 3) as ``Pose.vertices`` computes them, ``covariance`` (6, 6).
     """
 
-    def __init__(self, params: MEPaMParams | None = None, sigma_q_rad: float = 1e-4) -> None:
+    def __init__(self, params: MEPaMParams | None = None, sigma_q_rad: float = 1e-4, encoder_fk=None) -> None:
         self.params = params or DEFAULT_PARAMS
+        self.encoder_fk = encoder_fk  # None: nominal FK; else e.g. calibration.CalibratedEncoderFK (J stays nominal)
         self.sigma_q_rad = _positive("sigma_q_rad", sigma_q_rad)
         self._var_q = self.sigma_q_rad * self.sigma_q_rad
         self._g = self.params.geometry_vector()
@@ -385,7 +386,10 @@ class EncoderMeasurement:
         qa = q if isinstance(q, np.ndarray) and q.dtype == np.float64 else np.asarray(q, dtype=np.float64)
         if qa.shape != (6,):
             raise ValueError(f"q must be 6 finite actuator angles in rad, got {q!r}")
-        if not _encoder_pose(qa, self._g, near_vertices, self._b, self.rotation):
+        if self.encoder_fk is not None:
+            if not self.encoder_fk.forward_near(qa, near_vertices, self._b, self.rotation):
+                return KK.NO_SOLUTION
+        elif not _encoder_pose(qa, self._g, near_vertices, self._b, self.rotation):
             return KK.NO_SOLUTION
         # the vertices exactly as Pose.vertices computes them (numpy), then J at them
         self.vertices[:] = self._b[0] + self._local @ self.rotation.T

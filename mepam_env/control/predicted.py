@@ -220,8 +220,9 @@ class ComplementaryPose(_WrappedSource):
     """
 
     def __init__(self, inner, measurement_std_m_rad=(4e-4, 8e-3), params: PredictorParams | None = None,
-                 name: str = "vision_complementary") -> None:
+                 name: str = "vision_complementary", encoder_fk=None) -> None:
         super().__init__(inner, name)
+        self.encoder_fk = encoder_fk  # None: nominal encoder FK; else e.g. calibration.CalibratedEncoderFK
         self.predictor_params = p = params or PredictorParams()
         self.gain_floor = bias_gain(p.bias_drift_m_s, measurement_std_m_rad[0], 1.0 / inner.rate_hz)
         self.bias_position_m = np.zeros(3)
@@ -240,6 +241,9 @@ class ComplementaryPose(_WrappedSource):
         self._near = truth.vertices(self.params)
 
     def _forward(self, q) -> bool:
+        if self.encoder_fk is not None:
+            return self.encoder_fk.forward_near(np.ascontiguousarray(q, dtype=np.float64), self._near, self._b,
+                                                self._rot)
         return KK.forward_near(np.ascontiguousarray(q, dtype=np.float64), self._g, self._near, True, self._b,
                                self._rot) > 0
 
@@ -267,12 +271,14 @@ class ComplementaryPose(_WrappedSource):
         self._status(ok, t_s)
 
 
-def make_predicted_source(name: str, inner, measurement_std_m_rad, params: PredictorParams | None = None):
-    """One of :data:`PREDICTED_SOURCES` over ``inner`` (built by ``control.sources.make_pose_source``)."""
+def make_predicted_source(name: str, inner, measurement_std_m_rad, params: PredictorParams | None = None,
+                          encoder_fk=None):
+    """One of :data:`PREDICTED_SOURCES` over ``inner`` (built by ``control.sources.make_pose_source``);
+    ``encoder_fk``: the complementary sources' encoder FK (None: nominal)."""
     if name in ("vision_predicted", "vision_image_predicted"):
         return PredictedPose(inner, measurement_std_m_rad, params, name)
     if name in ("vision_complementary", "vision_image_complementary"):
-        return ComplementaryPose(inner, measurement_std_m_rad, params, name)
+        return ComplementaryPose(inner, measurement_std_m_rad, params, name, encoder_fk)
     raise ValueError(f"pose_source must be one of {PREDICTED_SOURCES}, got {name!r}")
 
 

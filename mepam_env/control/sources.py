@@ -121,12 +121,22 @@ class OraclePose(PoseSource):
 
 
 class EncoderPose(PoseSource):
+    """Forward kinematics of the encoder readings: the nominal closed form, or ``encoder_fk`` (an object
+    with ``forward_near(q, near_b, b_out, rot_out) -> bool``, e.g. ``calibration.CalibratedEncoderFK``)."""
+
     name = "encoder"
+
+    def __init__(self, params, camera, encoder_fk=None) -> None:
+        super().__init__(params, camera)
+        self.encoder_fk = encoder_fk
 
     def update(self, t_s, truth, q, sim=None):
         b = np.empty((3, 3))
         rot = np.empty((3, 3))
-        ok = KK.forward_near(np.ascontiguousarray(q, dtype=np.float64), self._g, self.vertices, True, b, rot) > 0
+        if self.encoder_fk is not None:
+            ok = self.encoder_fk.forward_near(np.ascontiguousarray(q, dtype=np.float64), self.vertices, b, rot)
+        else:
+            ok = KK.forward_near(np.ascontiguousarray(q, dtype=np.float64), self._g, self.vertices, True, b, rot) > 0
         if ok:
             self._hold(b, rot)
         self._status(ok, t_s)
@@ -157,6 +167,7 @@ class CameraPose(PoseSource):
         self.frame_time_s = 0.0
         self.gate = TrackingGate(gate_params)
         self.gate_encoders = False
+        self.encoder_fk = None  # the encoders' FK of the gate reference (None: nominal; set by FilteredPose)
         self._fk_b = np.empty((3, 3))
         self._fk_rot = np.empty((3, 3))
 
@@ -199,6 +210,10 @@ class CameraPose(PoseSource):
         """The encoders' forward-kinematics vertices at capture (``gate_encoders``), else None."""
         if not self.gate_encoders or q is None:
             return None
+        if self.encoder_fk is not None:
+            ok = self.encoder_fk.forward_near(np.ascontiguousarray(q, dtype=np.float64), self.vertices, self._fk_b,
+                                              self._fk_rot)
+            return self._fk_b.copy() if ok else None
         if KK.forward_near(np.ascontiguousarray(q, dtype=np.float64), self._g, self.vertices, True, self._fk_b,
                            self._fk_rot) <= 0:
             return None
@@ -273,13 +288,14 @@ class FilteredPose(PoseSource):
     :class:`~mepam_env.control.pose_filter.PoseFilter`."""
 
     def __init__(self, camera_source: CameraPose, fuse_encoders: bool = False, encoder_sigma_rad: float = 1e-4,
-                 measurement_std_m_rad: tuple[float, float] = (4e-4, 8e-3)) -> None:
+                 measurement_std_m_rad: tuple[float, float] = (4e-4, 8e-3), encoder_fk=None) -> None:
         super().__init__(camera_source.params, camera_source.camera)
         self.inner = camera_source
         self.fuse = fuse_encoders
         camera_source.gate_encoders = bool(fuse_encoders)  # vision frames tested against the encoders' FK
+        camera_source.encoder_fk = encoder_fk
         self.encoder_sigma_rad = encoder_sigma_rad
-        self.encoder = EncoderMeasurement(self.params, encoder_sigma_rad) if fuse_encoders else None
+        self.encoder = EncoderMeasurement(self.params, encoder_sigma_rad, encoder_fk) if fuse_encoders else None
         self._local = self.params.platform_vertices_local()
         self._encoder_reg = 1e-18 * np.eye(6)
         std_p, std_r = measurement_std_m_rad
@@ -329,23 +345,27 @@ def make_pose_source(
     camera_latency_s: float = 0.004,
     noise="paper",
     image_size=(640, 480),
+    encoder_fk=None,
 ) -> PoseSource:
-    """Build a pose source by name (see the module table)."""
+    """Build a pose source by name (see the module table). ``encoder_fk``: the encoders' forward
+    kinematics of the sources that read them (``encoder``, ``vision_fused``, the complementary ones),
+    e.g. a ``calibration.CalibratedEncoderFK``; None, the nominal closed form."""
     if name == "oracle":
         return OraclePose(params, camera)
     if name == "encoder":
-        return EncoderPose(params, camera)
+        return EncoderPose(params, camera, encoder_fk)
     if name == "vision":
         return VisionPose(params, camera, camera_hz, camera_latency_s, noise)
     if name == "vision_image":
         return VisionImagePose(params, camera, camera_hz, camera_latency_s, image_size)
     if name in ("vision_filtered", "vision_fused"):
         inner = VisionPose(params, camera, camera_hz, camera_latency_s, noise)
-        return FilteredPose(inner, fuse_encoders=name == "vision_fused", measurement_std_m_rad=measurement_std(noise))
+        return FilteredPose(inner, fuse_encoders=name == "vision_fused", measurement_std_m_rad=measurement_std(noise),
+                            encoder_fk=encoder_fk if name == "vision_fused" else None)
     if name in PREDICTED_SOURCES:
         if name.startswith("vision_image"):
             inner = VisionImagePose(params, camera, camera_hz, camera_latency_s, image_size)
-            return make_predicted_source(name, inner, IMAGE_STD_M_RAD)
+            return make_predicted_source(name, inner, IMAGE_STD_M_RAD, encoder_fk=encoder_fk)
         inner = VisionPose(params, camera, camera_hz, camera_latency_s, noise)
-        return make_predicted_source(name, inner, measurement_std(noise))
+        return make_predicted_source(name, inner, measurement_std(noise), encoder_fk=encoder_fk)
     raise ValueError(f"pose_source must be one of {POSE_SOURCES}, got {name!r}")

@@ -12,6 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .. import validation as _v
+from ..calibration.encoder_model import calibrated_encoder_fk
 from ..control import POSE_SOURCES, GravityModel, HapticController, make_pose_source
 from ..control.passivity import PassivityController, as_passivity_params
 from ..haptics.virtual_env import compile_virtual_env
@@ -170,6 +171,7 @@ class MEPaMHapticEnv(gym.Env):
     | ``passivity_control`` | ``"none"`` | ``"tdpc"``: time-domain passivity observer + controller (Hannaford and Ryu) adds the variable damping that dissipates any energy the rendering created at the motors; a ``PassivityParams`` for other bounds (:mod:`mepam_env.control.passivity`; ``info["passivity_damping"]``, ``info["passivity_energy_j"]``) |
     | ``device_errors`` | ``"none"`` | the simulated device is not the nominal model: ``"typical"``, ``"worn"``, a ``DeviceErrors`` (new device per episode, from the env's seed) or a ``TrueDevice``; the controller and estimators keep the nominal model (``env.device_hook``) |
     | ``resample_device`` | True | False: keep the first episode's device |
+    | ``calibration`` | None | a ``mepam_env.calibration.Calibration`` (``calibrate()`` from the device's own camera): the encoder sources (``"encoder"``, ``"vision_fused"``, the complementary ones) compute the encoders' FK with the calibrated leg chain instead of the nominal one; the controller's Jacobian and gravity model stay nominal (:mod:`mepam_env.calibration.encoder_model`) |
 
     ## Version History
 
@@ -233,6 +235,7 @@ class MEPaMHapticEnv(gym.Env):
         device_errors: Any = "none",
         resample_device: bool = True,
         passivity_control: Any = "none",
+        calibration: Any = None,
     ) -> None:
         self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         check_arguments(self._kwargs)
@@ -240,6 +243,7 @@ class MEPaMHapticEnv(gym.Env):
         self.params = params or DEFAULT_PARAMS
         self.camera = camera or DEFAULT_CAMERA
         self.device = DeviceModel(device_errors, resample_device, self.params, self.camera)
+        encoder_fk = calibrated_encoder_fk(calibration, self.params, pose_source)  # None: nominal encoder FK
         self.obs_mode, self.action_mode, self.render_mode = obs_mode, action_mode, render_mode
         self.residual_gate = residual_gate
         self.image_size = (int(image_size[0]), int(image_size[1]))
@@ -262,7 +266,7 @@ class MEPaMHapticEnv(gym.Env):
                              f"valid are {[f.name for f in fields(RewardConfig)]}")
         self.reward_config = reward if isinstance(reward, RewardConfig) else RewardConfig(**(reward or {}))
         self.source = make_pose_source(pose_source, self.params, self.camera, camera_hz, camera_latency_s,
-                                       noise, extraction_size)
+                                       noise, extraction_size, encoder_fk)
         self.controller = HapticController(self.params,
                                            GravityModel.from_physics(self.physics) if gravity_compensation else None)
         pc_params = as_passivity_params(passivity_control)

@@ -19,9 +19,14 @@ device, editing and resetting take ~12 ms, and the env's reset goes from 8.3 to 
   (the belt compliance and backlash act on the encoders: ``device.transmission``);
 * the leg camera (``cam_pos``, ``cam_quat``, ``cam_intrinsic``, ``cam_fovy``) and its housing;
 
-then ``mj_setConst``. Not edited: the link meshes (leg radius and link length in *rendered*
-images keep the model's values; analytic lines use the true ones) and the platform plate
-mesh (cosmetic). The test compares the result with a model compiled for the device.
+* the link meshes (``_apply_leg_mesh``: each leg's radius and link length in ``mesh_vert``, its
+  ``geom_pos``/``geom_size``/``geom_aabb``/``geom_rbound``); a renderer uploads the meshes to its GL
+  context when it is created, so when a mesh changed the simulation's renderers are closed
+  (``sim.close``) and the next frame makes new ones (~N ms each, ``agents.benchmark device-errors
+  --reset-only``);
+
+then ``mj_setConst``. Not edited: the platform plate mesh (cosmetic). The tests compare the result
+with a model compiled for the device, and the rendered leg radius with the true one.
 """
 
 from __future__ import annotations
@@ -33,7 +38,8 @@ import numpy as np
 
 from ..device.errors import TrueDevice
 from ..geometry import DeviceGeometry
-from .model import (LEGS, leg_rotation, mat2quat, mujoco_camera_rotation, pivot_point, ujoint_offset)
+from .model import (LEGS, leg_mesh_vertices, leg_rotation, mat2quat, mujoco_camera_rotation, pivot_point,
+                    ujoint_offset)
 from .play import clearance_play
 
 
@@ -92,6 +98,9 @@ def apply_device(sim, device: TrueDevice | None, nominal_camera=None) -> None:
         m.joint(f"leg{i}_u2").axis[:] = off.T @ np.array([0.0, 0.0, 1.0])
         for jn in (f"leg{i}_arm_a", f"leg{i}_sun"):
             m.dof_frictionloss[int(m.jnt_dofadr[m.joint(jn).id])] = friction
+    redrawn = [_apply_leg_mesh(m, p, o.leg_facets, i, geom.legs[i - 1]) for i in LEGS]
+    if any(redrawn):  # a renderer's GPU copy of the meshes is made when it is created: new renderers
+        sim.close()
     verts = geom.platform_vertices_local()
     for k in LEGS:
         m.site(f"platform_B{k}").pos[:] = verts[k - 1]
@@ -119,3 +128,31 @@ def _apply_camera(m: mujoco.MjModel, cam, name: str = "leg_camera") -> None:
     g = m.geom(f"{name}_housing")
     g.pos[:] = cam.position_m - 0.013 * cam.camera_to_f0[:, 2]
     g.quat[:] = mat2quat(cam.camera_to_f0)
+
+
+def _apply_leg_mesh(m: mujoco.MjModel, p, facets: int, i: int, leg) -> bool:
+    """Redraw leg i's link mesh with ``leg``'s radius and length (``model.leg_mesh_vertices``) in place:
+    ``mesh_vert`` in the compiled mesh frame (the builder's frame: centred at (0, L/2, 0) of the link,
+    principal axes ``geom_quat``), ``geom_pos``/``mesh_pos`` at the new centre, ``geom_size``,
+    ``geom_aabb``, ``geom_rbound``. The prism's vertex and face normals do not change (its sides stay
+    parallel to the axis); its collision BVH is not rebuilt (the link has no contacts). Returns False
+    when the mesh already has these vertices (float32)."""
+    mid = m.mesh(f"leg{i}_cylinder").id
+    g = m.geom(f"leg{i}_cylinder")
+    adr, n = int(m.mesh_vertadr[mid]), int(m.mesh_vertnum[mid])
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, g.quat)
+    centre = np.array([0.0, 0.5 * leg.link_length_m, 0.0])
+    v = ((leg_mesh_vertices(p, facets, leg) - centre) @ rot.reshape(3, 3)).astype(np.float32)
+    if v.shape[0] != n:
+        raise ValueError(f"leg{i}_cylinder has {n} vertices, SimOptions.leg_facets gives {v.shape[0]}")
+    if np.array_equal(m.mesh_vert[adr:adr + n], v) and np.array_equal(g.pos, centre):
+        return False
+    m.mesh_vert[adr:adr + n] = v
+    g.pos[:] = centre
+    m.mesh_pos[mid] = centre
+    half = np.abs(v).max(axis=0).astype(np.float64)
+    g.size[:] = half
+    m.geom_aabb[g.id] = np.concatenate([np.zeros(3), half])
+    m.geom_rbound[g.id] = float(np.linalg.norm(v.astype(np.float64), axis=1).max())
+    return True

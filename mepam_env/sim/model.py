@@ -377,13 +377,10 @@ def build_spec(
     wb.lights[-1].castshadow = False
     wb.lights[-1].type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
 
-    if geometry is None:
-        leg_mesh = s.add_mesh(name="leg_cylinder")
-        leg_mesh.uservert = leg_mesh_vertices(p, o.leg_facets).reshape(-1)
-    else:
-        for i in LEGS:
-            leg_mesh = s.add_mesh(name=f"leg{i}_cylinder")
-            leg_mesh.uservert = leg_mesh_vertices(p, o.leg_facets, geometry.legs[i - 1]).reshape(-1)
+    for i in LEGS:  # one mesh per leg, also nominal: sim.device.apply_device redraws each leg's radius and length
+        leg_mesh = s.add_mesh(name=f"leg{i}_cylinder")
+        leg_mesh.uservert = leg_mesh_vertices(p, o.leg_facets, None if geometry is None else geometry.legs[i - 1]
+                                              ).reshape(-1)
     kin = p if geometry is None else geometry
     platform = None
     for i in LEGS:
@@ -528,7 +525,7 @@ def _add_leg(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, i: int, geometry: 
                   [p.link_mass_kg * (3 * (ro**2 + ri**2) + L**2) / 12.0, 0.5 * p.link_mass_kg * (ro**2 + ri**2),
                    p.link_mass_kg * (3 * (ro**2 + ri**2) + L**2) / 12.0])
     g = link.add_geom(name=f"leg{i}_cylinder", type=mujoco.mjtGeom.mjGEOM_MESH,
-                      meshname="leg_cylinder" if geometry is None else f"leg{i}_cylinder")
+                      meshname=f"leg{i}_cylinder")
     g.material, g.contype, g.conaffinity, g.mass = "leg", 0, 0, 0.0
     g.group = LEG_GEOM_GROUP
     s.add_tendon(name=f"leg{i}_belt")
