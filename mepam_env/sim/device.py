@@ -22,8 +22,8 @@ device, editing and resetting take ~12 ms, and the env's reset goes from 8.3 to 
 * the link meshes (``_apply_leg_mesh``: each leg's radius and link length in ``mesh_vert``, its
   ``geom_pos``/``geom_size``/``geom_aabb``/``geom_rbound``); a renderer uploads the meshes to its GL
   context when it is created, so when a mesh changed the simulation's renderers are closed
-  (``sim.close``) and the next frame makes new ones (~N ms each, ``agents.benchmark device-errors
-  --reset-only``);
+  (``sim.close``) and the next frame makes new ones (0.19 s CPU at 640 x 480, 0.23 s at 2048 x 1536,
+  against 4 / 44 ms for a frame; ``scripts/device_render_cost.py``);
 
 then ``mj_setConst``. Not edited: the platform plate mesh (cosmetic). The tests compare the result
 with a model compiled for the device, and the rendered leg radius with the true one.
@@ -130,13 +130,19 @@ def _apply_camera(m: mujoco.MjModel, cam, name: str = "leg_camera") -> None:
     g.quat[:] = mat2quat(cam.camera_to_f0)
 
 
+MESH_POS_TOL_M = 1e-7
+"""The compiler places a mesh's frame in float32 (0.165000007 for 0.165 m): a mesh whose frame is within
+this of the one asked for, with the same float32 vertices, is the same drawing."""
+
+
 def _apply_leg_mesh(m: mujoco.MjModel, p, facets: int, i: int, leg) -> bool:
     """Redraw leg i's link mesh with ``leg``'s radius and length (``model.leg_mesh_vertices``) in place:
     ``mesh_vert`` in the compiled mesh frame (the builder's frame: centred at (0, L/2, 0) of the link,
     principal axes ``geom_quat``), ``geom_pos``/``mesh_pos`` at the new centre, ``geom_size``,
-    ``geom_aabb``, ``geom_rbound``. The prism's vertex and face normals do not change (its sides stay
-    parallel to the axis); its collision BVH is not rebuilt (the link has no contacts). Returns False
-    when the mesh already has these vertices (float32)."""
+    ``geom_aabb``, ``geom_rbound``. The faces are kept: the new vertices are an affine image of the old
+    ones (radius and length scaled about the axis), so the convex hull's faces are the same and its
+    normals too (the sides stay parallel to the axis); the collision BVH is not rebuilt (the link has
+    no contacts). Returns False when the mesh already draws this leg (same float32 vertices)."""
     mid = m.mesh(f"leg{i}_cylinder").id
     g = m.geom(f"leg{i}_cylinder")
     adr, n = int(m.mesh_vertadr[mid]), int(m.mesh_vertnum[mid])
@@ -146,7 +152,7 @@ def _apply_leg_mesh(m: mujoco.MjModel, p, facets: int, i: int, leg) -> bool:
     v = ((leg_mesh_vertices(p, facets, leg) - centre) @ rot.reshape(3, 3)).astype(np.float32)
     if v.shape[0] != n:
         raise ValueError(f"leg{i}_cylinder has {n} vertices, SimOptions.leg_facets gives {v.shape[0]}")
-    if np.array_equal(m.mesh_vert[adr:adr + n], v) and np.array_equal(g.pos, centre):
+    if np.array_equal(m.mesh_vert[adr:adr + n], v) and np.abs(g.pos - centre).max() <= MESH_POS_TOL_M:
         return False
     m.mesh_vert[adr:adr + n] = v
     g.pos[:] = centre
@@ -154,5 +160,5 @@ def _apply_leg_mesh(m: mujoco.MjModel, p, facets: int, i: int, leg) -> bool:
     half = np.abs(v).max(axis=0).astype(np.float64)
     g.size[:] = half
     m.geom_aabb[g.id] = np.concatenate([np.zeros(3), half])
-    m.geom_rbound[g.id] = float(np.linalg.norm(v.astype(np.float64), axis=1).max())
+    m.geom_rbound[g.id] = float(np.linalg.norm(half))  # the compiler's: the half-diagonal of the AABB
     return True
