@@ -15,7 +15,10 @@ condition number, and how many devices were identified. The round trip (leg-chai
 quantisation, exact lines): largest error of any identified parameter against the truth.
 
 Outputs (``--out``): ``calibration.md``, ``calibration.csv``, ``calibration.png`` (before/after per
-device), ``summary.json``.
+device), ``summary.json``. The ``image`` source (~50 frames a device) writes
+``partial_<case>_image.json`` after every device; ``--resume`` keeps those devices and runs the rest
+(kill and restart freely), and ``--resume --image-devices N`` with N devices already done prints the
+table of those N at once.
 """
 
 from __future__ import annotations
