@@ -52,17 +52,9 @@ PASSIVITY_TARGET_MJ = 0.5
 TRANSPARENCY_FACTOR = 1.5
 SETTLE_SKIP_S = 0.05
 
-SOURCES: dict[str, dict] = {
-    **pick("oracle", "encoder", "vision none", "vision paper", "vision gauss 0.3", "vision_image"),
-    "predicted none": {"pose_source": "vision_predicted", "noise": "none"},
-    "predicted paper": {"pose_source": "vision_predicted", "noise": "paper"},
-    "predicted gauss 0.3": {"pose_source": "vision_predicted", "noise": ("gaussian", 0.3)},
-    "predicted image": {"pose_source": "vision_image_predicted"},
-    "fused paper": {"pose_source": "vision_fused", "noise": "paper"},
-    "compl. paper": {"pose_source": "vision_complementary", "noise": "paper"},
-    "compl. gauss 0.3": {"pose_source": "vision_complementary", "noise": ("gaussian", 0.3)},
-    "compl. image": {"pose_source": "vision_image_complementary"},
-}
+SOURCES: dict[str, dict] = pick("oracle", "encoder", "vision none", "vision paper", "vision gauss 0.3", "vision_image",
+                                "predicted none", "predicted paper", "predicted gauss 0.3", "predicted image",
+                                "fused paper", "compl. paper", "compl. gauss 0.3", "compl. image")
 """Row label -> pose-source kwargs of the env."""
 ENCODER_SOURCES = ("encoder", "fused paper", "compl. paper", "compl. gauss 0.3", "compl. image")
 """Rows that read the encoders: run with device_errors="typical" only."""

@@ -13,6 +13,14 @@ POSE_SOURCE_KWARGS: dict[str, dict] = {
     "vision_image": {"pose_source": "vision_image"},
     "vision_filtered": {"pose_source": "vision_filtered"},
     "vision_fused": {"pose_source": "vision_fused"},
+    "predicted none": {"pose_source": "vision_predicted", "noise": "none"},
+    "predicted paper": {"pose_source": "vision_predicted", "noise": "paper"},
+    "predicted gauss 0.3": {"pose_source": "vision_predicted", "noise": ("gaussian", 0.3)},
+    "predicted image": {"pose_source": "vision_image_predicted"},
+    "fused paper": {"pose_source": "vision_fused", "noise": "paper"},
+    "compl. paper": {"pose_source": "vision_complementary", "noise": "paper"},
+    "compl. gauss 0.3": {"pose_source": "vision_complementary", "noise": ("gaussian", 0.3)},
+    "compl. image": {"pose_source": "vision_image_complementary"},
 }
 """Label -> pose-source kwargs of the env (noise models as ``vision.noise`` specs)."""
 

@@ -55,13 +55,13 @@ from agents.paths import results_dir, results_help  # noqa: E402
 
 from . import report as R  # noqa: E402
 from .optional import has_image_extraction  # noqa: E402
-from .zwidth_protocol import (CONTROLLERS, DEFAULT_B, HANDS, PROTOCOL, QUICK_SOURCES, SLOW_SOURCES, SOURCES,  # noqa: E402,F401
-                              Protocol, Rig, all_sources, available_controllers, b_label, curve, evaluate, k_grid,
-                              ramp_push)
+from .zwidth_protocol import (CONTROLLERS, DEFAULT_B, ENCODER_BOUNDARY_K, ENCODER_SOURCES,  # noqa: E402,F401
+                              HANDS, PROTOCOL, QUICK_SOURCES, SLOW_SOURCES, SOURCES, VISION_ONLY_SOURCES, Protocol,
+                              Rig, all_sources, available_controllers, b_label, curve, evaluate, k_grid, ramp_push)
 
 # ---- command line ----------------------------------------------------------------------
 
-KMAX_HEADERS = ("source", "controller", "hand", f"K_max at B = {DEFAULT_B:g} (N/m)", "K_max at B = K T/2 (N/m)",
+KMAX_HEADERS = ("device", "source", "controller", "hand", f"K_max at B = {DEFAULT_B:g} (N/m)", "K_max at B = K T/2 (N/m)",
                 "evaluations")
 
 
@@ -78,6 +78,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--b-values", nargs="+", type=float, default=None,
                         help="virtual dampings (N s/m) of the curves (default 0 1 2 5 10 20; quick: 2)")
     parser.add_argument("--k-points", type=int, default=None, help="K grid points, 100..20,000 N/m (25; quick 9)")
+    parser.add_argument("--device-errors", nargs="+", default=["none"], choices=("none", "typical"),
+                        help="device settings; 'typical' runs only the rows that read the encoders "
+                             f"({', '.join(ENCODER_SOURCES)}; device of seed 0)")
+    parser.add_argument("--no-kt2", action="store_true", help="skip the B = K T / 2 curve")
+    parser.add_argument("--skip-ramp-push", action="store_true", help="skip the controllers benchmark's ramp push table")
+
+
+def target_summary(kmax_rows: list[dict]) -> list[str]:
+    """Issue 10's Z-width target: the best vision-only row's K_max at the default B against the encoder
+    source's (same device setting and hand, best controller of each; passivity controllers excluded, they
+    are passive at every K by construction)."""
+    key, out = f"kmax_{b_label(DEFAULT_B)}", []
+    plain = [r for r in kmax_rows if not CONTROLLERS[r["controller"]].get("passivity")]
+    for dev, hand in dict.fromkeys((r["device"], r["hand"]) for r in plain):
+        enc = [r for r in plain if (r["device"], r["hand"], r["source"]) == ("none", hand, "encoder")]
+        vis = [r for r in plain if (r["device"], r["hand"]) == ("none", hand) and r["source"] in VISION_ONLY_SOURCES]
+        if dev != "none" or not enc or not vis:
+            continue
+        e, v = max(enc, key=lambda r: r[key]), max(vis, key=lambda r: r[key])
+        ratio = v[key] / e[key] if e[key] > 0 else math.nan
+        out.append(f"- Z-width target ({hand} hand, B = {DEFAULT_B:g} N s/m): best vision-only {v['source']} / "
+                   f"{v['controller']} {v[key]:,.0f} N/m vs encoder / {e['controller']} {e[key]:,.0f} N/m: "
+                   f"{100 * ratio:.0f} % ({'met' if ratio >= 0.5 else 'missed'}, target >= 50 %)")
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -91,9 +115,10 @@ def run(args: argparse.Namespace) -> int:
     if unknown:
         raise SystemExit(f"unknown sources {unknown}; valid: {list(srcs)}")
     notes = []
-    if "vision_image" in sources and not has_image_extraction():
-        sources.remove("vision_image")
-        notes.append("vision_image skipped: mepam_env.vision.extraction is missing")
+    if not has_image_extraction():
+        for src in [s for s in sources if s in SLOW_SOURCES]:
+            sources.remove(src)
+            notes.append(f"{src} skipped: mepam_env.vision.extraction is missing")
     controllers = list(args.controllers or (["zero", "damping"] if args.quick else available_controllers()))
     for c in controllers:
         if c not in available_controllers():
@@ -108,59 +133,71 @@ def run(args: argparse.Namespace) -> int:
     print(f"zwidth: {len(sources)} sources x {len(controllers)} controllers x {len(hands)} hands; B = "
           f"{', '.join(f'{b:g}' for b in b_values)} and K T/2; {len(grid)} K points {grid[0]:g}..{grid[-1]:g} N/m")
     points, kmax_rows, transp = [], [], []
-    for src in sources:
+    cells = [(dev, src) for dev in args.device_errors for src in sources if dev == "none" or src in ENCODER_SOURCES]
+    for dev, src in cells:
         slow = src in SLOW_SOURCES
         for ctrl in controllers:
             for hand in hands:
                 cpu0 = time.process_time()
                 with R.Stopwatch() as sw:
-                    rig = Rig(srcs[src], ctrl, HANDS[hand])
+                    rig = Rig(srcs[src], ctrl, HANDS[hand], device_errors=dev)
                     g = k_grid(9) if slow else grid
-                    row = {"source": src, "controller": ctrl, "hand": hand, "evaluations": 0}
-                    for b in ([DEFAULT_B] if slow else b_values) + ([] if slow else ["KT/2"]):
+                    row = {"device": dev, "source": src, "controller": ctrl, "hand": hand, "evaluations": 0}
+                    tied = [] if (slow or args.no_kt2) else ["KT/2"]
+                    for b in ([DEFAULT_B] if slow else b_values) + tied:
                         k, pts = curve(rig, g, b)
                         row[f"kmax_{b_label(b)}"] = k
                         row["evaluations"] += len(pts)
-                        points += [{"source": src, "controller": ctrl, "hand": hand, "curve": b_label(b), **p}
-                                   for p in pts]
-                    if CONTROLLERS[ctrl].get("passivity"):
-                        for k in k_grid(5):
+                        points += [{"device": dev, "source": src, "controller": ctrl, "hand": hand,
+                                    "curve": b_label(b), **p} for p in pts]
+                    if CONTROLLERS[ctrl].get("passivity") or src == "encoder":
+                        wide = CONTROLLERS[ctrl].get("passivity") and not slow
+                        ks = sorted({*map(float, k_grid(5)), *ENCODER_BOUNDARY_K}) if wide else ENCODER_BOUNDARY_K
+                        for k in ks:
                             p = evaluate(rig, float(k), DEFAULT_B)
-                            transp.append({"source": src, "controller": ctrl, "hand": hand, "K": float(k),
-                                           "force_rmse_n": p["force_rmse_n"], "created_mj": p["created_mj"]})
+                            transp.append({"device": dev, "source": src, "controller": ctrl, "hand": hand,
+                                           "K": float(k), "force_rmse_n": p["force_rmse_n"],
+                                           "created_mj": p["created_mj"], "passive": p["passive"]})
                     rig.close()
                 row["cpu_s"] = time.process_time() - cpu0
                 kmax_rows.append(row)
-                print(f"  {src} / {ctrl} / {hand}: K_max(B={DEFAULT_B:g}) = {row[f'kmax_{b_label(DEFAULT_B)}']:,.0f} N/m"
-                      f", K_max(K T/2) = {row.get('kmax_K T/2', math.nan):,.0f} N/m ({row['evaluations']} points, "
-                      f"{row['cpu_s']:.1f} s CPU, {sw.elapsed_s:.1f} s wall)")
+                print(f"  {dev} / {src} / {ctrl} / {hand}: K_max(B={DEFAULT_B:g}) = "
+                      f"{row[f'kmax_{b_label(DEFAULT_B)}']:,.0f} N/m, K_max(K T/2) = "
+                      f"{row.get('kmax_K T/2', math.nan):,.0f} N/m ({row['evaluations']} points, "
+                      f"{row['cpu_s']:.1f} s CPU, {sw.elapsed_s:.1f} s wall)", flush=True)
 
     def fk(x) -> str:
         if x is None or not math.isfinite(x):
             return "-"
         return f"< {grid[0]:g}" if x == 0.0 else (f">= {x:,.0f}" if x >= grid[-1] else f"{x:,.0f}")
 
-    md = R.markdown_table(KMAX_HEADERS, [[r["source"], r["controller"], r["hand"], fk(r[f"kmax_{b_label(DEFAULT_B)}"]),
-                                          fk(r.get("kmax_K T/2", math.nan)), r["evaluations"]] for r in kmax_rows])
+    md = R.markdown_table(KMAX_HEADERS, [[r["device"], r["source"], r["controller"], r["hand"],
+                                          fk(r[f"kmax_{b_label(DEFAULT_B)}"]), fk(r.get("kmax_K T/2", math.nan)),
+                                          r["evaluations"]] for r in kmax_rows])
     print("\n## Largest passive K (user-port energy created <= 2 % of F^2/2K, no oscillation)\n")
     print(md)
     curve_keys = [k for k in kmax_rows[0] if k.startswith("kmax_")] if kmax_rows else []
     R.write_text(out / "kmax.md", md)
-    R.write_csv(out / "kmax.csv", ["source", "controller", "hand", "evaluations", "cpu_s"] + curve_keys,
-                [[r["source"], r["controller"], r["hand"], r["evaluations"], r["cpu_s"]]
+    R.write_csv(out / "kmax.csv", ["device", "source", "controller", "hand", "evaluations", "cpu_s"] + curve_keys,
+                [[r["device"], r["source"], r["controller"], r["hand"], r["evaluations"], r["cpu_s"]]
                  + [r.get(k, "") for k in curve_keys] for r in kmax_rows])
-    pkeys = ["source", "controller", "hand", "curve", "K", "B", "passive", "created_mj", "tol_mj", "created_tap_mj",
+    pkeys = ["device", "source", "controller", "hand", "curve", "K", "B", "passive", "created_mj", "tol_mj", "created_tap_mj",
              "created_ramp_mj", "rule_gap_mj", "osc_rms_n", "force_rmse_n", "terminated"]
     R.write_csv(out / "zwidth.csv", pkeys, [[p.get(k, "") for k in pkeys] for p in points])
     if transp:
-        tmd = R.markdown_table(("source", "controller", "hand", "K (N/m)", "force RMSE (N)", "created (mJ)"),
-                               [[t["source"], t["controller"], t["hand"], f"{t['K']:,.0f}", f"{t['force_rmse_n']:.3f}",
-                                 f"{t['created_mj']:.4f}"] for t in transp])
-        print("\n## Passivity controllers: transparency (ramp push, B = 2 N s/m)\n")
+        tmd = R.markdown_table(("device", "source", "controller", "hand", "K (N/m)", "force RMSE (N)", "created (mJ)",
+                                "passive"),
+                               [[t["device"], t["source"], t["controller"], t["hand"], f"{t['K']:,.0f}",
+                                 f"{t['force_rmse_n']:.3f}", f"{t['created_mj']:.4f}", "yes" if t["passive"] else "no"]
+                                for t in transp])
+        print(f"\n## Transparency at fixed K (ramp push, B = {DEFAULT_B:g} N s/m): passivity controllers and the "
+              "encoder reference\n")
         print(tmd)
         R.write_text(out / "transparency.md", tmd)
+    for line in target_summary(kmax_rows):
+        print(line)
     rp_rows = []
-    for src in sources:
+    for src in ([] if args.skip_ramp_push else sources):
         for ctrl in controllers:
             r = ramp_push(srcs[src], ctrl)
             rp_rows.append([src, ctrl, f"{r['created_mj']:.3f}", f"{r['end_mj']:+.3f}", f"{r['force_rmse_n']:.3f}",
@@ -169,8 +206,9 @@ def run(args: argparse.Namespace) -> int:
     rp_md = R.markdown_table(rp_h, rp_rows)
     print("\n## Ramp push (controllers benchmark wall, K = 2,000 N/m, B = 2 N s/m; seed 5, 1.5 s): user port\n")
     print(rp_md)
-    R.write_text(out / "ramp_push.md", rp_md)
-    R.write_csv(out / "ramp_push.csv", rp_h, rp_rows)
+    if rp_rows:
+        R.write_text(out / "ramp_push.md", rp_md)
+        R.write_csv(out / "ramp_push.csv", rp_h, rp_rows)
     from mepam_env.kinematics.home import home_pose
     from mepam_env.sim import MEPaMSim
 

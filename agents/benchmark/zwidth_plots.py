@@ -28,7 +28,8 @@ def plot_zwidth(rows: list[dict], b_values: list[float], out: Path, b_device_ns_
             pts = [(b, r.get(f"kmax_{b:g}")) for b in bs if r.get(f"kmax_{b:g}") is not None]
             if not pts:
                 continue
-            ax.plot([p[0] for p in pts], [max(p[1], 50.0) for p in pts], marker="o", lw=1, label=r["source"])
+            label = r["source"] + ("" if r.get("device", "none") == "none" else f" ({r['device']} device)")
+            ax.plot([p[0] for p in pts], [max(p[1], 50.0) for p in pts], marker="o", lw=1, label=label)
         if b_device_ns_per_m is not None and ctrl == "zero":
             bb = np.linspace(0.0, 20.0, 41)
             ax.plot(bb, (b_device_ns_per_m + bb) / delay_s, "k--", lw=1,

@@ -14,6 +14,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 
 from agents.baselines import DampedInertiaResidual, ZeroResidual  # noqa: E402
+from mepam_env.control.predicted import PredictedPose, PredictorParams  # noqa: E402
 from mepam_env.control.sources import POSE_SOURCES  # noqa: E402
 from mepam_env.env import MEPaMHapticEnv  # noqa: E402
 from mepam_env.haptics import HOME_CENTROID_M, PlaneWall, make_profile  # noqa: E402
@@ -27,11 +28,23 @@ DEFAULT_B = 2.0
 K_RANGE = (100.0, 20000.0)
 
 SOURCES: dict[str, dict] = pick("oracle", "encoder", "vision none", "vision paper", "vision gauss 0.3",
-                                "vision_image", "vision_filtered", "vision_fused")
+                                "vision_image", "vision_filtered", "vision_fused", "predicted none", "predicted paper",
+                                "predicted gauss 0.3", "predicted image", "compl. paper", "compl. gauss 0.3",
+                                "compl. image")
 """Label -> env kwargs; any other name registered in ``POSE_SOURCES`` is added as ``{pose_source: name}``."""
-SLOW_SOURCES = ("vision_image",)
+SLOW_SOURCES = ("vision_image", "predicted image", "compl. image")
 """Rendered frames + extraction (~30 steps/s): the B = default curve only, 9 K points."""
 QUICK_SOURCES = ("oracle", "encoder", "vision paper", "vision gauss 0.3")
+ENCODER_SOURCES = ("encoder", "vision_fused", "compl. paper", "compl. gauss 0.3", "compl. image")
+"""Rows that read the encoders: with exact encoders they are trivially the encoder source, so they also run
+with ``device_errors="typical"`` (``--device-errors``)."""
+VISION_ONLY_SOURCES = ("vision none", "vision paper", "vision gauss 0.3", "vision_image", "vision_filtered",
+                       "predicted none", "predicted paper", "predicted gauss 0.3", "predicted image")
+"""Rows whose pose comes from the camera alone (the Z-width target's candidates)."""
+ENCODER_BOUNDARY_K = (2742.0, 6632.0)
+"""The first K of the 25-point grid (N/m) where the encoder source is no longer passive at B = 2 N s/m: zero
+residual (2,742) and damping residual (6,632) (``docs/zwidth.md``); passivity controllers report their
+transparency there too."""
 
 
 def all_sources() -> dict[str, dict]:
@@ -135,14 +148,22 @@ class Rig:
     """One env (source x controller x hand) reused for every (K, B) point: the wall and the
     profile are given to ``reset(options=...)``."""
 
-    def __init__(self, source_kw: dict, controller: str, hand: HandParams, protocol: Protocol = PROTOCOL) -> None:
+    def __init__(self, source_kw: dict, controller: str, hand: HandParams, protocol: Protocol = PROTOCOL,
+                 device_errors: str = "none", predictor: PredictorParams | None = None) -> None:
+        """``predictor``: rebuild a ``vision*_predicted`` source with these :class:`PredictorParams`
+        (same camera source and measurement std; e.g. ``lead_s``)."""
         spec = CONTROLLERS[controller]
         self.protocol = protocol
         longest = max(protocol.ramp_episode_s, protocol.tap_episode_s, protocol.cycle_episode_s)
         self.env = MEPaMHapticEnv(profile="push_into_wall", episode_length_s=longest,
                                   reset_noise_m=0.0, reset_noise_rad=0.0, hand=hand, info_mode="scalars",
-                                  **source_kw, **spec["env"])
+                                  device_errors=device_errors, **source_kw, **spec["env"])
         u = self.env
+        if predictor is not None:
+            src = u.source
+            if not isinstance(src, PredictedPose):
+                raise ValueError(f"predictor needs a vision*_predicted source, got {source_kw!r}")
+            u.source = PredictedPose(src.inner, src.measurement_std_m_rad, predictor, src.name)
         if spec["agent"] == "damping":
             s = u.action_scale
             self.agent = DampedInertiaResidual(u.action_space, residual_force_n=float(s[0]),
@@ -278,8 +299,8 @@ def curve(rig: Rig, grid: np.ndarray, b) -> tuple[float, list[dict]]:
     return largest_passive_k(rig, grid, fn)
 
 
-__all__ = ["CONTROLLERS", "DEFAULT_B", "HANDS", "PROTOCOL", "Protocol", "QUICK_SOURCES", "Rig", "SLOW_SOURCES",
-           "SOURCES", "all_sources", "available_controllers", "b_label", "curve", "evaluate", "k_grid",
+__all__ = ["CONTROLLERS", "DEFAULT_B", "ENCODER_BOUNDARY_K", "ENCODER_SOURCES", "HANDS", "PROTOCOL", "Protocol",
+           "QUICK_SOURCES", "Rig", "SLOW_SOURCES", "SOURCES", "VISION_ONLY_SOURCES", "all_sources", "available_controllers", "b_label", "curve", "evaluate", "k_grid",
            "largest_passive_k", "ramp_push"]
 
 

@@ -13,9 +13,24 @@ passive when
     b + B > K d,   i.e.   K_max = (b + B) / d.
 
 (``d = T / 2`` would be the continuous-time ZOH alone, DESIGN.md 8's rough ``b + B > K T / 2``.)
+
+Camera paths (:func:`estimate_response`, :func:`kmax_band`). A camera frame captured at ``t_c`` (of
+the same one-step-old truth) is used from ``t_c + L`` to ``t_c + L + T_c`` (latency ``L``, frame period
+``T_c``): at the control steps of one frame period it is ``tau_k = L + k T`` old, ``k = 0..T_c/T - 1``.
+The estimate is a periodically time-varying function of the motion; the power it exchanges with a
+motion at ``w`` is set by its baseband component, the mean over the frame period of the per-step
+transfers, ``H_0(w) = mean_k e^{-j w (T + tau_k)} [H_p(w) + tau_k H_v(w)]`` (the other harmonics move
+the device at other frequencies). Held frames: ``H_p = 1, H_v = 0`` (low-frequency delay
+``T + L + (T_c - T) / 2``). Predicted (``control/predicted.py``): ``H_p, H_v`` of the alpha-beta tracker
+at the frame rate, extrapolated by ``tau_k + lead``. The rendered wall is passive at ``w`` when
+``b + Re[K H_0(w) / (j w)] + B cos(w T) >= 0``; :func:`kmax_band` takes the largest K for which this
+holds for every ``w`` up to the contact mode ``sqrt(K / m)`` (the band a tap or a push excites; at
+``w -> 0`` it is ``(b + B) / d`` again).
 """
 
 from __future__ import annotations
+
+import math
 
 import mujoco
 import numpy as np
@@ -61,4 +76,64 @@ def kmax_theory(b_ns_per_m: float, b_virtual_ns_per_m: float, delay_s: float) ->
     return (b_ns_per_m + b_virtual_ns_per_m) / delay_s
 
 
-__all__ = ["kmax_theory", "physical_damping_ns_per_m", "read_lag_steps"]
+def alpha_beta_response(w_rad_s, alpha: float, beta: float, period_s: float):
+    """Frequency responses ``(H_p, H_v)`` (position, velocity per unit position) of the alpha-beta
+    tracker of ``control/predicted.py`` (predict ``p + v h``, correct with ``alpha e`` and ``beta e / h``)
+    sampling ``e^{j w t}`` every ``period_s``, at the frame instants."""
+    w = np.atleast_1d(np.asarray(w_rad_s, float))
+    h = period_s
+    m = (np.eye(2) - np.outer([alpha, beta / h], [1.0, 0.0])) @ np.array([[1.0, h], [0.0, 1.0]])
+    z = np.exp(1j * w * h)
+    # s = (z I - M)^{-1} z g, 2x2 inverse written out
+    a, b, c, d = m[0, 0], m[0, 1], m[1, 0], m[1, 1]
+    g0, g1 = alpha * z, beta / h * z
+    det = (z - a) * (z - d) - b * c
+    return ((z - d) * g0 + b * g1) / det, (c * g0 + (z - a) * g1) / det
+
+
+def estimate_response(w_rad_s, path: str, control_dt_s: float = 1e-3, camera_period_s: float = 4e-3,
+                      latency_s: float = 4e-3, gains: tuple[float, float] = (1.0, 1.0), lead_s: float = 0.0,
+                      read_lag_s: float | None = None):
+    """Baseband response ``H_0(w)`` of the pose estimate the wall uses to the true motion (module
+    docstring): ``path`` "sample" (oracle, encoder: one step old), "held" (camera frames held) or
+    "predicted" (alpha-beta ``gains`` on the frames, extrapolated by ``tau_k + lead_s``). ``read_lag_s``:
+    the staleness of the truth every source sees (default one control period)."""
+    w = np.atleast_1d(np.asarray(w_rad_s, float))
+    lag = np.exp(-1j * w * (control_dt_s if read_lag_s is None else read_lag_s))
+    if path == "sample":
+        return lag
+    taus = latency_s + control_dt_s * np.arange(int(round(camera_period_s / control_dt_s)))
+    delay = np.exp(-1j * np.outer(w, taus)) * lag[:, None]
+    if path == "held":
+        return delay.mean(axis=1)
+    if path != "predicted":
+        raise ValueError(f"path must be 'sample', 'held' or 'predicted', got {path!r}")
+    hp, hv = alpha_beta_response(w, gains[0], gains[1], camera_period_s)
+    return (delay * (hp[:, None] + (taus[None, :] + lead_s) * hv[:, None])).mean(axis=1)
+
+
+def kmax_band(b_ns_per_m: float, b_virtual_ns_per_m: float, mass_kg: float, path: str, k_lo: float = 10.0,
+              k_hi: float = 1e5, **kw) -> float:
+    """Largest K (N/m) with ``b + Re[K H_0 / (j w)] + B cos(w T) >= 0`` for ``0 < w <= sqrt(K / m)``
+    (module docstring); ``kw`` go to :func:`estimate_response`. Bisection in log K (the condition is
+    monotone in K wherever ``Re[H_0 / j w] < 0``)."""
+    dt = kw.get("control_dt_s", 1e-3)
+    w = np.geomspace(1e-2, math.sqrt(k_hi / mass_kg), 4000)
+    re = (estimate_response(w, path, **kw) / (1j * w)).real
+    damp = b_ns_per_m + b_virtual_ns_per_m * np.cos(w * dt)
+
+    def passive(k: float) -> bool:
+        band = w <= math.sqrt(k / mass_kg)
+        return bool(np.all(damp[band] + k * re[band] >= 0.0))
+
+    if not passive(k_lo):
+        return 0.0
+    lo, hi = k_lo, k_hi
+    for _ in range(50):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if passive(mid) else (lo, mid)
+    return lo
+
+
+__all__ = ["alpha_beta_response", "estimate_response", "kmax_band", "kmax_theory", "physical_damping_ns_per_m",
+           "read_lag_steps"]

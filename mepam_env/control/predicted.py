@@ -71,17 +71,23 @@ class PredictorParams:
             belt compliance (~10 N/mm at the handle) under the ramp push's 3 N/s moves it by 0.3 mm/s
             (the geometric part, ~2.5e-3 m/m times 0.05 m/s, is 50x slower); 1e-3 m/s covers faster
             pushes. Sets the floor of the complementary bias filter's per-frame gain (:func:`bias_gain`).
+        lead_s: ``vision_predicted`` extrapolates to ``t + lead_s`` instead of the control time ``t`` (s).
+            The truth every source sees is one physics step old (the env reads MuJoCo's derived
+            quantities after ``mj_step``; ``docs/zwidth.md``), so ``lead_s`` = one control period
+            predicts the state the next force acts on; 0 (the default) keeps the oracle's timing.
     """
 
     accel_std_m_s2: float = 2.0
     angular_accel_std_rad_s2: float = 20.0
     bias_drift_m_s: float = 1e-3
+    lead_s: float = 0.0
 
     def __post_init__(self) -> None:
         o = "PredictorParams"
         _v.positive(o, "accel_std_m_s2", self.accel_std_m_s2, "m/s^2")
         _v.positive(o, "angular_accel_std_rad_s2", self.angular_accel_std_rad_s2, "rad/s^2")
         _v.positive(o, "bias_drift_m_s", self.bias_drift_m_s, "m/s")
+        _v.scalar(o, "lead_s", self.lead_s, lo=0.0, hi=0.02, unit="s")
 
 
 def alpha_beta_gains(accel_std: float, measurement_std: float, period_s: float) -> tuple[float, float]:
@@ -177,6 +183,8 @@ class PredictedPose(_WrappedSource):
                  name: str = "vision_predicted") -> None:
         super().__init__(inner, name)
         self.predictor_params = p = params or PredictorParams()
+        self.measurement_std_m_rad = tuple(float(x) for x in measurement_std_m_rad)
+        self._lead = float(p.lead_s)
         period = 1.0 / inner.rate_hz
         self.gains_position = alpha_beta_gains(p.accel_std_m_s2, measurement_std_m_rad[0], period)
         self.gains_rotation = alpha_beta_gains(p.angular_accel_std_rad_s2, measurement_std_m_rad[1], period)
@@ -205,7 +213,7 @@ class PredictedPose(_WrappedSource):
                 self.velocity += (bp / h) * e_p
                 self.angular_velocity += (br / h) * e_r
                 self._tf = tc
-        tau = t_s - self._tf
+        tau = t_s - self._tf + self._lead
         self._hold(self._p + self.velocity * tau, exp_rotation(self.angular_velocity * tau) @ self._r)
         self._status(inner.ok, t_s)
 
