@@ -77,15 +77,19 @@ def make_wall() -> PlaneWall:
     return PlaneWall(point_m=(c[0], c[1], c[2] - 0.003))
 
 
-def _env(source: str, controller: str, device_errors: str, task, profile, episode_s: float) -> MEPaMHapticEnv:
+def _env(source: str, controller: str, device_errors: str, task, profile, episode_s: float,
+         env_overrides: dict | None = None) -> MEPaMHapticEnv:
+    kw = {**SOURCES[source], **controller_env_kwargs(controller), **(env_overrides or {})}
     return MEPaMHapticEnv(task=task, profile=profile, episode_length_s=episode_s, reset_noise_m=0.002,
-                          reset_noise_rad=0.02, device_errors=device_errors, **SOURCES[source],
-                          **controller_env_kwargs(controller))
+                          reset_noise_rad=0.02, device_errors=device_errors, **kw)
 
 
-def run_push(source: str, controller: str, device_errors: str, seed: int, episode_s: float) -> dict:
-    """One ramp push into the wall -> squared-error sums, energy created (J), steps, CPU time."""
-    env = _env(source, controller, device_errors, make_wall(), "ramp", episode_s)
+def run_push(source: str, controller: str, device_errors: str, seed: int, episode_s: float,
+             env_overrides: dict | None = None) -> dict:
+    """One ramp push into the wall -> squared-error sums, energy created (J), steps, CPU time.
+    ``env_overrides``: env kwargs over the source's and controller's (e.g. a ``PassivityParams`` as
+    ``passivity_control``)."""
+    env = _env(source, controller, device_errors, make_wall(), "ramp", episode_s, env_overrides)
     agent = make_controller(controller, env)
     u = env.unwrapped
     obs, info = env.reset(seed=seed)

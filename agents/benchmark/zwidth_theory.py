@@ -135,5 +135,31 @@ def kmax_band(b_ns_per_m: float, b_virtual_ns_per_m: float, mass_kg: float, path
     return lo
 
 
+def theory_table(b_ns_per_m: float = 0.216, b_virtual_ns_per_m: float = 2.0, masses_kg=(0.54, 0.94)) -> str:
+    """Markdown table of :func:`kmax_band` for the env's estimate paths (250 Hz, 4 ms camera; the
+    predictor's gains from ``PredictorParams`` defaults and each noise model's measurement std) and
+    their ratio to the one-step-old encoder path, for each mass bounding the contact mode (the device
+    alone, with the hand)."""
+    from mepam_env.control.predicted import PredictorParams, alpha_beta_gains
+    from mepam_env.control.sources import measurement_std
+
+    p = PredictorParams()
+    paths = [("encoder / oracle (one step old)", "sample", {}), ("held frames", "held", {})]
+    for noise in ("none", ("gaussian", 0.3), "paper"):
+        g = alpha_beta_gains(p.accel_std_m_s2, measurement_std(noise)[0], 4e-3)
+        label = noise if isinstance(noise, str) else f"gauss {noise[1]:g}"
+        paths.append((f"predicted, {label} gains (alpha {g[0]:.3f}, beta {g[1]:.3f})", "predicted", {"gains": g}))
+    g0 = alpha_beta_gains(p.accel_std_m_s2, measurement_std("none")[0], 4e-3)
+    paths.append(("predicted, none gains, lead 0.5 ms", "predicted", {"gains": g0, "lead_s": 0.5e-3}))
+    paths.append(("predicted, none gains, lead 1 ms", "predicted", {"gains": g0, "lead_s": 1e-3}))
+    head = "| path | " + " | ".join(f"K_max, m = {m:g} kg (N/m) | ratio" for m in masses_kg) + " |"
+    rows = [head, "|---|" + "---:|---:|" * len(masses_kg)]
+    ref = [kmax_band(b_ns_per_m, b_virtual_ns_per_m, m, "sample") for m in masses_kg]
+    for label, path, kw in paths:
+        ks = [kmax_band(b_ns_per_m, b_virtual_ns_per_m, m, path, **kw) for m in masses_kg]
+        rows.append(f"| {label} | " + " | ".join(f"{k:,.0f} | {k / r:.2f}" for k, r in zip(ks, ref)) + " |")
+    return "\n".join(rows)
+
+
 __all__ = ["alpha_beta_response", "estimate_response", "kmax_band", "kmax_theory", "physical_damping_ns_per_m",
-           "read_lag_steps"]
+           "read_lag_steps", "theory_table"]
