@@ -52,17 +52,9 @@ PASSIVITY_TARGET_MJ = 0.5
 TRANSPARENCY_FACTOR = 1.5
 SETTLE_SKIP_S = 0.05
 
-SOURCES: dict[str, dict] = {
-    **pick("oracle", "encoder", "vision none", "vision paper", "vision gauss 0.3", "vision_image"),
-    "predicted none": {"pose_source": "vision_predicted", "noise": "none"},
-    "predicted paper": {"pose_source": "vision_predicted", "noise": "paper"},
-    "predicted gauss 0.3": {"pose_source": "vision_predicted", "noise": ("gaussian", 0.3)},
-    "predicted image": {"pose_source": "vision_image_predicted"},
-    "fused paper": {"pose_source": "vision_fused", "noise": "paper"},
-    "compl. paper": {"pose_source": "vision_complementary", "noise": "paper"},
-    "compl. gauss 0.3": {"pose_source": "vision_complementary", "noise": ("gaussian", 0.3)},
-    "compl. image": {"pose_source": "vision_image_complementary"},
-}
+SOURCES: dict[str, dict] = pick("oracle", "encoder", "vision none", "vision paper", "vision gauss 0.3", "vision_image",
+                                "predicted none", "predicted paper", "predicted gauss 0.3", "predicted image",
+                                "fused paper", "compl. paper", "compl. gauss 0.3", "compl. image")
 """Row label -> pose-source kwargs of the env."""
 ENCODER_SOURCES = ("encoder", "fused paper", "compl. paper", "compl. gauss 0.3", "compl. image")
 """Rows that read the encoders: run with device_errors="typical" only."""
@@ -85,15 +77,19 @@ def make_wall() -> PlaneWall:
     return PlaneWall(point_m=(c[0], c[1], c[2] - 0.003))
 
 
-def _env(source: str, controller: str, device_errors: str, task, profile, episode_s: float) -> MEPaMHapticEnv:
+def _env(source: str, controller: str, device_errors: str, task, profile, episode_s: float,
+         env_overrides: dict | None = None) -> MEPaMHapticEnv:
+    kw = {**SOURCES[source], **controller_env_kwargs(controller), **(env_overrides or {})}
     return MEPaMHapticEnv(task=task, profile=profile, episode_length_s=episode_s, reset_noise_m=0.002,
-                          reset_noise_rad=0.02, device_errors=device_errors, **SOURCES[source],
-                          **controller_env_kwargs(controller))
+                          reset_noise_rad=0.02, device_errors=device_errors, **kw)
 
 
-def run_push(source: str, controller: str, device_errors: str, seed: int, episode_s: float) -> dict:
-    """One ramp push into the wall -> squared-error sums, energy created (J), steps, CPU time."""
-    env = _env(source, controller, device_errors, make_wall(), "ramp", episode_s)
+def run_push(source: str, controller: str, device_errors: str, seed: int, episode_s: float,
+             env_overrides: dict | None = None) -> dict:
+    """One ramp push into the wall -> squared-error sums, energy created (J), steps, CPU time.
+    ``env_overrides``: env kwargs over the source's and controller's (e.g. a ``PassivityParams`` as
+    ``passivity_control``)."""
+    env = _env(source, controller, device_errors, make_wall(), "ramp", episode_s, env_overrides)
     agent = make_controller(controller, env)
     u = env.unwrapped
     obs, info = env.reset(seed=seed)
