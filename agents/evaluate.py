@@ -2,8 +2,8 @@
 
     python -m agents.evaluate RUN_DIR [--episodes N] [--profile P ...] [--pose-source S]
                               [--deterministic | --stochastic] [--model final|best|PATH]
-                              [--compare zero] [--video out.mp4] [--json out.json]
-    python -m agents.evaluate --baseline zero|handwritten|random [--config configs/x.yaml] ...
+                              [--compare NAME] [--video out.mp4] [--json out.json]
+    python -m agents.evaluate --baseline NAME [--config configs/x.yaml] ...
     python -m agents.evaluate RUN_SEED0 RUN_SEED1 RUN_SEED2 --compare zero   # + ratio mean ± std over runs
 
 The env kwargs are those of the run's ``config.yaml`` (a baseline: ``--config``'s, else the env
@@ -14,6 +14,13 @@ baselines see the same episodes. The VecNormalize statistics are frozen and rewa
 normalised (the return is the env's reward). Printed: one Markdown table, one row per profile
 plus ``all`` (RMSE pooled over all steps of all profiles), with ``--compare B`` also the ratio of
 force RMSE to baseline ``B`` on the same episodes.
+
+A baseline ``NAME`` (``--baseline``, ``--compare``) is one of :data:`agents.baselines.BASELINES` (zero,
+handwritten, random) or a hand-written controller of :data:`agents.baselines.HAND_WRITTEN_CONTROLLERS`
+(also tdpc, tdpc+handwritten): its residual agent on the run's (or ``--config``'s) env kwargs plus the
+controller's own (``passivity_control="tdpc"``). So ``--compare tdpc`` puts the passivity controller
+under the zero residual, and ``--compare zero`` is the zero residual on the run's env kwargs as they are
+(for a run trained with ``passivity_control: tdpc`` that is the tdpc controller too).
 """
 
 from __future__ import annotations
@@ -36,7 +43,7 @@ import numpy as np  # noqa: E402
 import mepam_env  # noqa: E402
 from mepam_env.env import HELD_OUT_PROFILES  # noqa: E402
 
-from .baselines import BASELINES  # noqa: E402
+from .baselines import BASELINES, HAND_WRITTEN_CONTROLLERS, make_controller  # noqa: E402
 from .config import ConfigError, load_config, parse_override, validate_env_kwargs  # noqa: E402
 from .cli import USER_ERRORS, check_env_kwargs, fail  # noqa: E402
 from .metrics import METRIC_KEYS, EpisodeResult, NormalizedAgent, run_episode, run_episodes, summarize  # noqa: E402
@@ -50,10 +57,34 @@ def held_out_profiles() -> tuple[str, ...]:
     return tuple(HELD_OUT_PROFILES)
 
 
+BASELINE_NAMES = tuple(BASELINES) + tuple(n for n in HAND_WRITTEN_CONTROLLERS if n not in BASELINES)
+"""Names ``--baseline`` and ``--compare`` take: the residual baselines, then the other hand-written controllers."""
+
+
+def check_baseline_name(name: str, parameter: str = "baseline") -> str:
+    """``name`` if it is one of :data:`BASELINE_NAMES`, else a ValueError naming ``parameter`` and the names."""
+    if name not in BASELINE_NAMES:
+        raise ValueError(f"{parameter} must be one of {', '.join(BASELINE_NAMES)}; got {name!r}")
+    return name
+
+
+def baseline_env_kwargs(name: str, env_kwargs: dict | None = None) -> dict:
+    """``env_kwargs`` (a copy) plus the env kwargs baseline ``name`` needs (those of its
+    :data:`HAND_WRITTEN_CONTROLLERS` entry; none for ``random``)."""
+    check_baseline_name(name)
+    kw = copy.deepcopy(env_kwargs or {})
+    if name in HAND_WRITTEN_CONTROLLERS:
+        kw.update(copy.deepcopy(HAND_WRITTEN_CONTROLLERS[name][1]))
+    return kw
+
+
 def make_baseline(name: str, env, seed: int = 0):
-    """A baseline of :data:`agents.baselines.BASELINES` built with the env's action scales and rate."""
+    """A baseline of :data:`BASELINE_NAMES` built with the env's action scales and rate (a hand-written
+    controller's residual agent: :func:`agents.baselines.make_controller`; build ``env`` with
+    :func:`baseline_env_kwargs`)."""
+    check_baseline_name(name)
     if name not in BASELINES:
-        raise ValueError(f"unknown baseline {name!r}; available: {sorted(BASELINES)}")
+        return make_controller(name, env)
     cls = BASELINES[name]
     u = env.unwrapped
     if name == "random":
@@ -91,11 +122,20 @@ class AgentSpec:
             self.env_id = cfg.env_id
             self.label = f"{Path(run_dir).name} ({which})"
         else:
+            check_baseline_name(baseline)
             self.env_kwargs, self.env_id = {}, mepam_env.ENV_ID
             if config is not None:
                 cfg = load_config(config)
                 self.env_kwargs, self.env_id = copy.deepcopy(cfg.env_kwargs), cfg.env_id
+            self.env_kwargs = baseline_env_kwargs(baseline, self.env_kwargs)
             self.label = f"baseline {baseline}"
+
+    @classmethod
+    def compare(cls, name: str, spec: "AgentSpec") -> "AgentSpec":
+        """Baseline ``name`` on ``spec``'s env (its env id and kwargs plus the baseline's own)."""
+        out = cls(baseline=name)
+        out.env_kwargs, out.env_id = baseline_env_kwargs(name, spec.env_kwargs), spec.env_id
+        return out
 
     def agent(self, env, seed: int = 0):
         if self.baseline is not None:
@@ -221,7 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
                                 description=__doc__.split("\n\n")[0])
     p.add_argument("run_dir", nargs="*", help="run directory written by agents.train (several: one table each, "
                    "and with --compare a table of ratios over the runs, e.g. seeds)")
-    p.add_argument("--baseline", help="evaluate a baseline instead: zero | handwritten | random")
+    p.add_argument("--baseline", help=f"evaluate a baseline instead: {' | '.join(BASELINE_NAMES)}")
     p.add_argument("--config",
                    help="with --baseline: take the env kwargs from this run config (a path or a shipped name)")
     p.add_argument("--model", default="final", help="final (model.zip), best (best_model.zip) or a .zip path")
@@ -237,7 +277,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--deterministic", dest="deterministic", action="store_true", default=True,
                    help="mean action (default)")
     g.add_argument("--stochastic", dest="deterministic", action="store_false", help="sample actions")
-    p.add_argument("--compare", help="also run this baseline on the same episodes and print RMSE ratios")
+    p.add_argument("--compare", help="also run this baseline on the same episodes and print RMSE ratios "
+                   f"({' | '.join(BASELINE_NAMES)}; a controller's env kwargs are added to the run's)")
     p.add_argument("--video", metavar="PATH.mp4",
                    help="write an H.264 MP4 (imageio-ffmpeg) of the first profile's first episode to this path")
     p.add_argument("--json", help="write the summaries as JSON")
@@ -246,7 +287,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def ratio_table(per_run: dict[str, dict], cmp_by_run: dict[str, dict], compare_name: str,
                 key: str = "force_rmse_n") -> str:
-    """One row per run: ``key`` / baseline per profile, then mean and std over the runs."""
+    """One row per run: ``key`` / baseline per profile, then mean ± std (population) and mean ± standard
+    error (sample std / sqrt(runs)) over the runs."""
     profiles = list(next(iter(per_run.values())).keys())
     head = ["run"] + profiles
     lines = [f"{key} / {compare_name}:", "", "| " + " | ".join(head) + " |",
@@ -263,6 +305,8 @@ def ratio_table(per_run: dict[str, dict], cmp_by_run: dict[str, dict], compare_n
     if len(per_run) > 1:
         lines.append("| mean ± std | " + " | ".join(
             f"{np.mean(v):.3f} ± {np.std(v):.3f}" for v in ratios.values()) + " |")
+        lines.append("| mean ± SE | " + " | ".join(  # standard error of the mean: sample std / sqrt(runs)
+            f"{np.mean(v):.3f} ± {np.std(v, ddof=1) / np.sqrt(len(v)):.3f}" for v in ratios.values()) + " |")
     return "\n".join(lines)
 
 
@@ -278,6 +322,10 @@ def main(argv=None) -> int:
             extra[".".join(path)] = value
         validate_env_kwargs(extra, "--env-kwarg")
         noise = parse_override(f"noise={args.noise}")[1] if args.noise is not None else None
+        if args.baseline is not None:
+            check_baseline_name(args.baseline, "--baseline")
+        if args.compare is not None:
+            check_baseline_name(args.compare, "--compare")
         specs = ([AgentSpec(r, None, args.model) for r in args.run_dir] if args.run_dir
                  else [AgentSpec(None, args.baseline, args.model, args.config)])
         if args.episodes < 1:
@@ -298,8 +346,7 @@ def main(argv=None) -> int:
         if args.compare:
             ck = json.dumps([spec.env_id, spec.env_kwargs], sort_keys=True, default=str)
             if ck not in cmp_cache:  # the baseline on the same env kwargs and episode seeds, once
-                cspec = AgentSpec(baseline=args.compare)
-                cspec.env_kwargs, cspec.env_id = copy.deepcopy(spec.env_kwargs), spec.env_id
+                cspec = AgentSpec.compare(args.compare, spec)
                 cmp_cache[ck] = summarize_profiles(evaluate(cspec, progress=True, **common))
             cmp = cmp_cache[ck]
         print(f"\n{spec.label}: pose_source={args.pose_source}, {args.episodes} episodes per profile, "
@@ -315,6 +362,8 @@ def main(argv=None) -> int:
         if len(specs) > 1:
             print()
             print(ratio_table(per_run, cmp_by_run, args.compare))
+            print()
+            print(ratio_table(per_run, cmp_by_run, args.compare, key="moment_rmse_nm"))
     if args.json:
         Path(args.json).write_text(json.dumps({"args": vars(args), "results": out_json}, indent=2, default=str))
     if args.video:
