@@ -87,7 +87,10 @@ Q_ONE = np.array([-0.55925432, 1.59862806, -0.75924185, 1.27809676, -3.13666701,
 Q_FOLD = np.array([-0.1978884238, 2.7835062555, 0.3309472226, 3.5911094822, -0.3956805033, 1.8001384707])
 """Angles 1e-4 rad (along a random direction) from a fold where the two k-up modes merge (a parallel
 singularity): the modes are 5 mm apart in l_1 and the factor's discriminant is only ~0.17 m^-2."""
-N_MODES = [2, 4, 1, 2, 2, 2, 2, 2]
+Q_QB = np.array([2.71643482, -1.46857355, -2.91110027, -1.33791557, 0.28727254, -1.04352187])
+"""Angles (random search) whose single mode comes from factors with a positive linear coefficient
+(qb > 0): the stable quadratic formula's other branch (the workspace poses all have qb < 0)."""
+N_MODES = [2, 4, 1, 2, 2, 2, 2, 2, 1]
 
 
 def point_sets():
@@ -95,6 +98,7 @@ def point_sets():
            leg_points(Q_FOLD, P)]
     for pose in sample_workspace_poses(np.random.default_rng(61), 4, P):
         out.append(leg_points(inverse_kinematics(pose, P), P))
+    out.append(leg_points(Q_QB, P))
     return out
 
 

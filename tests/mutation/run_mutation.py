@@ -46,11 +46,12 @@ ROOT = Path(__file__).resolve().parents[2]
 
 # mutated module(s) -> the tests that must kill their mutants
 # Fast, sharp tests first: pytest -x stops at the first failure, so a killed mutant costs little.
-KIN_TESTS = ["tests/test_working_mode.py", "tests/test_kinematics_truth.py", "tests/test_kinematics_modes_truth.py",
+V4 = "tests/test_survivors_v4_truth.py"  # the tests added for the gaps of the fourth sample (all modules)
+KIN_TESTS = [V4, "tests/test_working_mode.py", "tests/test_kinematics_truth.py", "tests/test_kinematics_modes_truth.py",
              "tests/test_controller_truth.py", "tests/test_kinematics.py"]
-VISION_TESTS = ["tests/test_closed_form_kernels_truth.py", "tests/test_public_api.py",
+VISION_TESTS = [V4, "tests/test_closed_form_kernels_truth.py", "tests/test_public_api.py",
                 "tests/test_sources_truth.py::test_vision_source_paper_noise_is_the_one_pixel_model", "tests/test_vision.py"]
-HAPTICS_TESTS = ["tests/test_contacts_truth.py", "tests/test_haptics.py", "tests/test_reward.py"]
+HAPTICS_TESTS = [V4, "tests/test_contacts_truth.py", "tests/test_haptics.py", "tests/test_reward.py"]
 VISION_SOURCE_TEST = "tests/test_sources_truth.py::test_vision_source_paper_noise_is_the_one_pixel_model"
 TARGETS: dict[str, list[str]] = {
     "mepam_env/kinematics/_kernels.py": KIN_TESTS,
@@ -62,11 +63,11 @@ TARGETS: dict[str, list[str]] = {
     "mepam_env/vision/closed_form/line_estimator.py": VISION_TESTS,
     "mepam_env/vision/closed_form/_kernels.py": VISION_TESTS,
     "mepam_env/vision/_cylinder_kernels.py": VISION_TESTS,
-    "mepam_env/control/controller.py": ["tests/test_controller_truth.py", "tests/test_control.py"],
+    "mepam_env/control/controller.py": [V4, "tests/test_controller_truth.py", "tests/test_control.py"],
     "mepam_env/env/rewards.py": ["tests/test_reward.py"],
     "mepam_env/haptics/env_base.py": HAPTICS_TESTS,
     "mepam_env/haptics/contacts.py": HAPTICS_TESTS,
-    "mepam_env/control/pose_filter.py": ["tests/test_pose_filter_truth.py", "tests/test_filtering.py",
+    "mepam_env/control/pose_filter.py": [V4, "tests/test_pose_filter_truth.py", "tests/test_filtering.py",
                                          "tests/test_kinematics_modes_truth.py::"
                                          "test_nearest_mode_selection_returns_each_mode_given_as_near"],
 }
