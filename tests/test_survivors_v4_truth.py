@@ -243,3 +243,52 @@ def test_controller_compensates_gravity_by_default():
         ref[2 * i + 1] = grav.coef_b_nm[i] * math.cos(q[2 * i + 1] / -1.5) / -1.5
     assert np.abs(ref).max() > 1e-3 and np.all(np.abs(ref) < RATIOS.motor_torque_limit_nm)
     np.testing.assert_allclose(out.tau_nm, ref, atol=1e-12)
+
+
+def _cylinder_edge_lines(point, direction, radius, cam):
+    """Pixel lines (2, 3) of the two edges of a cylinder (axis through ``point`` along unit
+    ``direction``, F0) by hand: the tangent planes through the camera centre C contain the axis
+    direction d and lie at distance R from the axis, so their normals are n = (R/D) e1 +- sqrt(1 -
+    (R/D)^2) e2 with e1 = r_perp / D (r = point - C, D = |r_perp|), e2 = d x e1; the image line of a
+    plane through C with camera-frame normal n_c is K^-T n_c."""
+    r = np.asarray(point, float) - np.asarray(cam.position_m, float)
+    d = np.asarray(direction, float)
+    rp = r - (r @ d) * d
+    dist = float(np.linalg.norm(rp))
+    e1 = rp / dist
+    e2 = np.cross(d, e1)
+    al = radius / dist
+    rot_cw = np.asarray(cam.camera_to_f0, float)
+    out = []
+    for s in (1.0, -1.0):
+        n = al * e1 + s * math.sqrt(1.0 - al * al) * e2
+        out.append(np.linalg.solve(np.asarray(cam.K, float).T, rot_cw.T @ n))
+    return np.array(out)
+
+
+def test_estimate_refuses_a_leg_whose_axis_is_more_than_30_degrees_off_its_known_direction():
+    """DESIGN.md 5: the axis direction from a leg's edges must lie within 30 degrees of the known
+    leg direction y_i (else WRONG_DIRECTION). Leg 2's edges replaced by those of a cylinder through
+    B_2 whose horizontal axis is y_2 turned by 40 degrees (cos 40 = 0.77 < cos 30 = 0.87): refused,
+    whichever way it is turned; turned by 20 degrees it passes the gate (a wrong pose, any status but
+    WRONG_DIRECTION). The other legs' edges are exact (exact_edge_lines)."""
+    from mepam_env.vision.closed_form import _kernels as CFK
+
+    cam = DEFAULT_CAMERA
+    pose = home_pose(P)
+    b = pose.vertices(P)
+    for turn_deg, refused in ((40.0, True), (-40.0, True), (20.0, False)):
+        lines = np.array(exact_edge_lines(pose, cam, P), float).copy()
+        t = math.radians(turn_deg)
+        c, s = math.cos(t), math.sin(t)
+        y = y_axis(1)
+        d = np.array([c * y[0] - s * y[1], s * y[0] + c * y[1], 0.0])
+        lines[1] = _cylinder_edge_lines(b[1], d, P.leg_radius_m, cam)
+        status = LineEstimator(line_sigma_px=None).estimate(lines)
+        assert (status == CFK.WRONG_DIRECTION) == refused, (turn_deg, status)
+    # the construction reproduces the exact lines when not turned (up to sign and scale)
+    lines0 = np.array(exact_edge_lines(pose, cam, P), float)
+    mine = _cylinder_edge_lines(b[1], y_axis(1), P.leg_radius_m, cam)
+    for ln in mine:
+        cos = [abs(ln @ e) / np.linalg.norm(ln) / np.linalg.norm(e) for e in lines0[1]]
+        assert max(cos) == pytest.approx(1.0, abs=1e-12)
