@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import math
 import shutil
+import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -107,8 +108,11 @@ USER_ERRORS = (ValueError, TypeError, KeyError, FileNotFoundError, FileExistsErr
 """Error types that are the user's (bad config, bad argument, missing file)."""
 
 
-def existing_run_dir(run_dir: Path, overwrite: bool) -> str | None:
-    """The one-line refusal for an existing non-empty ``run_dir`` (None: go ahead)."""
+def existing_run_dir(run_dir: Path | str | None, overwrite: bool) -> str | None:
+    """The one-line refusal for an existing non-empty ``run_dir`` (None: go ahead; also for no ``run_dir``)."""
+    if run_dir is None:
+        return None
+    run_dir = Path(run_dir)
     if run_dir.exists() and (not run_dir.is_dir() or any(run_dir.iterdir())) and not overwrite:
         return (f"error: run directory {run_dir} exists; pass --overwrite to replace it "
                 "or --out for another directory")
@@ -133,3 +137,15 @@ def staged_dir(final: Path, overwrite: bool = False):
             raise FileExistsError(f"run directory {final} exists")
         shutil.rmtree(final) if final.is_dir() else final.unlink()
     tmp.rename(final)
+
+
+def interrupt_on_signals() -> None:
+    """SIGINT and SIGTERM raise KeyboardInterrupt in the learner (so the model is saved), also when the
+    shell started us in the background with SIGINT ignored. SubprocVecEnv workers and Ray's env runners
+    ignore SIGINT, so a terminal Ctrl-C (sent to the whole process group) does not kill them before the save."""
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)

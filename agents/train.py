@@ -32,7 +32,6 @@ import argparse
 import dataclasses
 import os
 import shlex
-import signal
 import sys
 import time
 from pathlib import Path
@@ -46,7 +45,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback 
 from .callbacks import FixedEpisodesEvalCallback, TransparencyLogger  # noqa: E402
 
 from .config import ConfigError, RunConfig, apply_overrides, dump_config, load_raw, parse_config  # noqa: E402
-from .cli import USER_ERRORS, check_env_kwargs, check_hyperparams, existing_run_dir, fail, staged_dir  # noqa: E402
+from .cli import USER_ERRORS, check_env_kwargs, check_hyperparams, existing_run_dir, fail, interrupt_on_signals, staged_dir  # noqa: E402
 from .paths import RUNS_DIR_ENV, prog, runs_root, shipped_configs  # noqa: E402
 from .runs import (BEST_VECNORM_FILE, COMMAND_FILE, CONFIG_FILE, MODEL_FILE, VECNORM_FILE,  # noqa: E402
                    Checkpoint, build_vec_env, config_differences, default_run_dir, held_out_episodes,
@@ -263,7 +262,7 @@ def _main_resume(args) -> int:
         check_env_kwargs(cfg.env_kwargs, cfg.env_id)
     except (ConfigError, *USER_ERRORS) as e:
         return fail(e)
-    _interrupt_on_signals()
+    interrupt_on_signals()
     resume(run, cfg, args.total_timesteps)
     return 0
 
@@ -280,28 +279,15 @@ def main(argv=None) -> int:
         if args.print_config:
             print(yaml.safe_dump(cfg.to_dict(), sort_keys=False, default_flow_style=None), end="")
             return 0
-        if args.out is not None:
-            refusal = existing_run_dir(Path(args.out), args.overwrite)
-            if refusal:
-                return fail(refusal)
+        refusal = existing_run_dir(args.out, args.overwrite)
+        if refusal:
+            return fail(refusal)
         check_env_kwargs(cfg.env_kwargs, cfg.env_id)
     except (ConfigError, *USER_ERRORS) as e:
         return fail(e)
-    _interrupt_on_signals()
+    interrupt_on_signals()
     train(cfg, args.out, runs_root=args.runs_root, overwrite=args.overwrite)
     return 0
-
-
-def _interrupt_on_signals() -> None:
-    """SIGINT and SIGTERM raise KeyboardInterrupt in the learner (so the model is saved), also when the
-    shell started us in the background with SIGINT ignored. SubprocVecEnv workers ignore SIGINT, so a
-    terminal Ctrl-C (sent to the whole process group) does not kill them before the save."""
-
-    def handler(signum, frame):
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
 
 
 if __name__ == "__main__":

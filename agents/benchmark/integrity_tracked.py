@@ -117,12 +117,7 @@ def corrupted_rows(trajs, kinds, corrupt, segments, passes: int, bad_m: float, r
                 if gated:
                     held = est.vertices.copy()
                 if kind is not None:
-                    s = stats[kind]
-                    s[0] += 1
-                    s[1] += single
-                    s[2] += single and err > bad_m
-                    s[3] += gated
-                    s[4] += gated and err > bad_m
+                    _tally(stats[kind], single, gated, err > bad_m)
     return stats
 
 
@@ -153,13 +148,17 @@ def image_stats(trajs, image_kinds, paint, n_samples: int, bad_m: float, rng: np
                 single = bool(ext.ok) and est.estimate(ext.lines, held) == 0
                 err = _err(est.vertices, poses[k]) if single else math.nan
                 gated = single and g.check(times[k], est.vertices)
-                s = stats[kind]
-                s[0] += 1
-                s[1] += single
-                s[2] += single and err > bad_m
-                s[3] += gated
-                s[4] += gated and err > bad_m
+                _tally(stats[kind], single, gated, err > bad_m)
     return stats
+
+
+def _tally(s: list, single: bool, gated: bool, bad: bool) -> None:
+    """Count one corrupted input into ``s`` = [N, ok without gate, ok and bad, ok with gate, ok and bad]."""
+    s[0] += 1
+    s[1] += single
+    s[2] += single and bad
+    s[3] += gated
+    s[4] += gated and bad
 
 
 def _pct(a: int, n: int) -> str:

@@ -22,7 +22,6 @@ import csv
 import os
 import shlex
 import shutil
-import signal
 import sys
 import time
 from pathlib import Path
@@ -31,7 +30,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import yaml  # noqa: E402
 
-from ..cli import USER_ERRORS, check_env_kwargs, check_hyperparams, existing_run_dir, fail, staged_dir  # noqa: E402
+from ..cli import USER_ERRORS, check_env_kwargs, check_hyperparams, existing_run_dir, fail, interrupt_on_signals, staged_dir  # noqa: E402
 from ..config import ConfigError, RunConfig, apply_overrides, load_raw  # noqa: E402
 from ..metrics import NormalizedAgent, run_episode, summarize  # noqa: E402
 from ..paths import RUNS_DIR_ENV, prog, runs_root, shipped_configs  # noqa: E402
@@ -258,29 +257,20 @@ def main(argv=None) -> int:
         if args.print_config:
             print(yaml.safe_dump(to_raw(cfg, section), sort_keys=False, default_flow_style=None), end="")
             return 0
-        if args.out is not None:
-            refusal = existing_run_dir(Path(args.out), args.overwrite)
-            if refusal:
-                return fail(refusal)
+        refusal = existing_run_dir(args.out, args.overwrite)
+        if refusal:
+            return fail(refusal)
         check_env_kwargs(cfg.env_kwargs, cfg.env_id)
         require_ray()
     except (ConfigError, ModuleNotFoundError, *USER_ERRORS) as e:
         return fail(e)
-    _interrupt_on_signals()
+    interrupt_on_signals()
     try:
         train(cfg, section, args.out, runs_root=args.runs_root, overwrite=args.overwrite, address=args.address,
               num_cpus=args.num_cpus)
     except ConnectionError as e:  # --address: no cluster there
         return fail(e)
     return 0
-
-
-def _interrupt_on_signals() -> None:
-    def handler(signum, frame):
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
 
 
 if __name__ == "__main__":
