@@ -204,9 +204,9 @@ def run(args: argparse.Namespace) -> int:
                             "yes" if r["terminated"] else "no"])
     rp_h = ("source", "controller", "port energy created (mJ)", "port E end (mJ)", "force RMSE (N)", "terminated")
     rp_md = R.markdown_table(rp_h, rp_rows)
-    print("\n## Ramp push (controllers benchmark wall, K = 2,000 N/m, B = 2 N s/m; seed 5, 1.5 s): user port\n")
-    print(rp_md)
     if rp_rows:
+        print("\n## Ramp push (controllers benchmark wall, K = 2,000 N/m, B = 2 N s/m; seed 5, 1.5 s): user port\n")
+        print(rp_md)
         R.write_text(out / "ramp_push.md", rp_md)
         R.write_csv(out / "ramp_push.csv", rp_h, rp_rows)
     from mepam_env.kinematics.home import home_pose
