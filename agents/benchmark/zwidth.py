@@ -30,7 +30,11 @@ passive set is taken to be ``K <= K_max``: 5-7 evaluations per curve instead of 
 ``--b-values`` (default 0, 1, 2, 5, 10, 20 N s/m) and the tied case ``B = K T / 2``.
 Passivity controllers (the env's ``passivity_control`` when it exists) make every K passive by
 adding damping: for them the table reports the transparency (force RMSE of the ramp push, felt
-vs ideal) at each K of a coarse grid as well.
+vs ideal) at each K of a coarse grid and at :data:`~.zwidth_protocol.ENCODER_BOUNDARY_K` (where the
+encoder source stops being passive without them; the encoder row is evaluated there as the
+reference). ``--device-errors none typical`` also runs the rows that read the encoders
+(:data:`~.zwidth_protocol.ENCODER_SOURCES`) on the typical device of seed 0. The Z-width target
+(best vision-only row against the encoder's, :func:`target_summary`) is printed at the end.
 
 Outputs (``--out``, default ``results/zwidth``): ``zwidth.csv`` (every evaluated point),
 ``kmax.{md,csv}`` (largest passive K at the default B = 2 N s/m and at B = K T / 2 per source,
