@@ -86,3 +86,32 @@ def test_predictor_code_has_the_theorys_baseband_response(lead_s):
 def test_lead_is_validated(bad):
     with pytest.raises(ValueError, match="lead_s"):
         PredictorParams(lead_s=bad)
+
+
+def test_rig_predictor_override_and_its_bad_input():
+    """``Rig(..., predictor=...)`` rebuilds the predicted source over the env's own camera source with the
+    given lead; on a source that is not predicted it names the problem."""
+    from agents.benchmark.zwidth_protocol import HANDS, SOURCES, Rig
+
+    rig = Rig(SOURCES["predicted none"], "zero", HANDS["default"], predictor=PredictorParams(lead_s=1e-3))
+    src = rig.env.source
+    assert isinstance(src, PredictedPose) and src.predictor_params.lead_s == 1e-3
+    assert isinstance(src.inner, VisionPose) and src.inner.noise == "none"
+    rig.close()
+    with pytest.raises(ValueError, match="vision\\*_predicted"):
+        Rig(SOURCES["oracle"], "zero", HANDS["default"], predictor=PredictorParams(lead_s=1e-3))
+
+
+def test_target_summary_compares_the_best_vision_only_row_with_the_encoders():
+    from agents.benchmark.zwidth import target_summary
+
+    def row(src, ctrl, k):
+        return {"device": "none", "source": src, "controller": ctrl, "hand": "default", "kmax_2": k}
+
+    rows = [row("encoder", "zero", 2000.0), row("encoder", "damping", 5000.0), row("vision paper", "damping", 400.0),
+            row("predicted none", "damping", 3000.0), row("predicted none", "tdpc", 20000.0)]
+    (line,) = target_summary(rows)
+    assert "predicted none / damping 3,000" in line and "encoder / damping 5,000" in line and "60 %" in line
+    assert "(met" in line  # tdpc is left out: its 20,000 would read as 400 %
+    (line,) = target_summary([r for r in rows if r["source"] != "predicted none"])
+    assert "8 %" in line and "(missed" in line
