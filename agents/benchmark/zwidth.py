@@ -57,6 +57,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from agents.paths import results_dir, results_help  # noqa: E402
 
+from mepam_env.control.predicted import PredictorParams  # noqa: E402
+
 from . import report as R  # noqa: E402
 from .optional import has_image_extraction  # noqa: E402
 from .zwidth_protocol import (CONTROLLERS, DEFAULT_B, ENCODER_BOUNDARY_K, ENCODER_SOURCES,  # noqa: E402,F401
@@ -86,6 +88,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="device settings; 'typical' runs only the rows that read the encoders "
                              f"({', '.join(ENCODER_SOURCES)}; device of seed 0)")
     parser.add_argument("--no-kt2", action="store_true", help="skip the B = K T / 2 curve")
+    parser.add_argument("--predictor-lead-s", type=float, default=None,
+                        help="PredictorParams.lead_s (s) for the vision*_predicted rows (default: the source's, 0)")
     parser.add_argument("--skip-ramp-push", action="store_true", help="skip the controllers benchmark's ramp push table")
 
 
@@ -144,7 +148,10 @@ def run(args: argparse.Namespace) -> int:
             for hand in hands:
                 cpu0 = time.process_time()
                 with R.Stopwatch() as sw:
-                    rig = Rig(srcs[src], ctrl, HANDS[hand], device_errors=dev)
+                    lead = args.predictor_lead_s
+                    pred = (PredictorParams(lead_s=lead) if lead is not None
+                            and str(srcs[src]["pose_source"]).endswith("_predicted") else None)
+                    rig = Rig(srcs[src], ctrl, HANDS[hand], device_errors=dev, predictor=pred)
                     g = k_grid(9) if slow else grid
                     row = {"device": dev, "source": src, "controller": ctrl, "hand": hand, "evaluations": 0}
                     tied = [] if (slow or args.no_kt2) else ["KT/2"]
@@ -225,7 +232,8 @@ def run(args: argparse.Namespace) -> int:
           f"(docs/zwidth.md): {(b_dev + DEFAULT_B) / 1e-3:,.0f} N/m at B = {DEFAULT_B:g} N s/m")
     pngs = plot_zwidth(kmax_rows, b_values, out, b_dev)
     R.write_text(out / "run.json", json.dumps({
-        "quick": bool(args.quick), "sources": sources, "controllers": controllers, "hands": hands,
+        "quick": bool(args.quick), "predictor_lead_s": args.predictor_lead_s, "sources": sources,
+        "controllers": controllers, "hands": hands,
         "b_values": b_values, "k_grid": list(map(float, grid)), "protocol": asdict(PROTOCOL), "notes": notes,
         "runtime_s": total.elapsed_s, "cpu_time_s": time.process_time(), "cpu": R.cpu_info()}, indent=2, default=str))
     for n in notes:
