@@ -67,7 +67,8 @@ from .zwidth_protocol import (CONTROLLERS, DEFAULT_B, ENCODER_BOUNDARY_K, ENCODE
 
 # ---- command line ----------------------------------------------------------------------
 
-KMAX_HEADERS = ("device", "source", "controller", "hand", f"K_max at B = {DEFAULT_B:g} (N/m)", "K_max at B = K T/2 (N/m)",
+KMAX_HEADERS = ("device", "source", "controller", "hand", f"K_max at B = {DEFAULT_B:g} (N/m)",
+                "K_max at B = K T/2 (N/m)",
                 "evaluations")
 
 
@@ -90,7 +91,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-kt2", action="store_true", help="skip the B = K T / 2 curve")
     parser.add_argument("--predictor-lead-s", type=float, default=None,
                         help="PredictorParams.lead_s (s) for the vision*_predicted rows (default: the source's, 0)")
-    parser.add_argument("--skip-ramp-push", action="store_true", help="skip the controllers benchmark's ramp push table")
+    parser.add_argument("--skip-ramp-push", action="store_true",
+                        help="skip the controllers benchmark's ramp push table")
 
 
 def target_summary(kmax_rows: list[dict]) -> list[str]:
@@ -192,7 +194,8 @@ def run(args: argparse.Namespace) -> int:
     R.write_csv(out / "kmax.csv", ["device", "source", "controller", "hand", "evaluations", "cpu_s"] + curve_keys,
                 [[r["device"], r["source"], r["controller"], r["hand"], r["evaluations"], r["cpu_s"]]
                  + [r.get(k, "") for k in curve_keys] for r in kmax_rows])
-    pkeys = ["device", "source", "controller", "hand", "curve", "K", "B", "passive", "created_mj", "tol_mj", "created_tap_mj",
+    pkeys = ["device", "source", "controller", "hand", "curve", "K", "B", "passive", "created_mj", "tol_mj",
+             "created_tap_mj",
              "created_ramp_mj", "rule_gap_mj", "osc_rms_n", "force_rmse_n", "terminated"]
     R.write_csv(out / "zwidth.csv", pkeys, [[p.get(k, "") for k in pkeys] for p in points])
     if transp:

@@ -300,7 +300,8 @@ def curve(rig: Rig, grid: np.ndarray, b) -> tuple[float, list[dict]]:
 
 
 __all__ = ["CONTROLLERS", "DEFAULT_B", "ENCODER_BOUNDARY_K", "ENCODER_SOURCES", "HANDS", "PROTOCOL", "Protocol",
-           "QUICK_SOURCES", "Rig", "SLOW_SOURCES", "SOURCES", "VISION_ONLY_SOURCES", "all_sources", "available_controllers", "b_label", "curve", "evaluate", "k_grid",
+           "QUICK_SOURCES", "Rig", "SLOW_SOURCES", "SOURCES", "VISION_ONLY_SOURCES", "all_sources",
+           "available_controllers", "b_label", "curve", "evaluate", "k_grid",
            "largest_passive_k", "ramp_push"]
 
 
