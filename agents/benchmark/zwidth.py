@@ -30,7 +30,11 @@ passive set is taken to be ``K <= K_max``: 5-7 evaluations per curve instead of 
 ``--b-values`` (default 0, 1, 2, 5, 10, 20 N s/m) and the tied case ``B = K T / 2``.
 Passivity controllers (the env's ``passivity_control`` when it exists) make every K passive by
 adding damping: for them the table reports the transparency (force RMSE of the ramp push, felt
-vs ideal) at each K of a coarse grid as well.
+vs ideal) at each K of a coarse grid and at :data:`~.zwidth_protocol.ENCODER_BOUNDARY_K` (where the
+encoder source stops being passive without them; the encoder row is evaluated there as the
+reference). ``--device-errors none typical`` also runs the rows that read the encoders
+(:data:`~.zwidth_protocol.ENCODER_SOURCES`) on the typical device of seed 0. The Z-width target
+(best vision-only row against the encoder's, :func:`target_summary`) is printed at the end.
 
 Outputs (``--out``, default ``results/zwidth``): ``zwidth.csv`` (every evaluated point),
 ``kmax.{md,csv}`` (largest passive K at the default B = 2 N s/m and at B = K T / 2 per source,
@@ -53,6 +57,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from agents.paths import results_dir, results_help  # noqa: E402
 
+from mepam_env.control.predicted import PredictorParams  # noqa: E402
+
 from . import report as R  # noqa: E402
 from .optional import has_image_extraction  # noqa: E402
 from .zwidth_protocol import (CONTROLLERS, DEFAULT_B, ENCODER_BOUNDARY_K, ENCODER_SOURCES,  # noqa: E402,F401
@@ -61,7 +67,8 @@ from .zwidth_protocol import (CONTROLLERS, DEFAULT_B, ENCODER_BOUNDARY_K, ENCODE
 
 # ---- command line ----------------------------------------------------------------------
 
-KMAX_HEADERS = ("device", "source", "controller", "hand", f"K_max at B = {DEFAULT_B:g} (N/m)", "K_max at B = K T/2 (N/m)",
+KMAX_HEADERS = ("device", "source", "controller", "hand", f"K_max at B = {DEFAULT_B:g} (N/m)",
+                "K_max at B = K T/2 (N/m)",
                 "evaluations")
 
 
@@ -82,7 +89,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="device settings; 'typical' runs only the rows that read the encoders "
                              f"({', '.join(ENCODER_SOURCES)}; device of seed 0)")
     parser.add_argument("--no-kt2", action="store_true", help="skip the B = K T / 2 curve")
-    parser.add_argument("--skip-ramp-push", action="store_true", help="skip the controllers benchmark's ramp push table")
+    parser.add_argument("--predictor-lead-s", type=float, default=None,
+                        help="PredictorParams.lead_s (s) for the vision*_predicted rows (default: the source's, 0)")
+    parser.add_argument("--skip-ramp-push", action="store_true",
+                        help="skip the controllers benchmark's ramp push table")
 
 
 def target_summary(kmax_rows: list[dict]) -> list[str]:
@@ -140,7 +150,10 @@ def run(args: argparse.Namespace) -> int:
             for hand in hands:
                 cpu0 = time.process_time()
                 with R.Stopwatch() as sw:
-                    rig = Rig(srcs[src], ctrl, HANDS[hand], device_errors=dev)
+                    lead = args.predictor_lead_s
+                    pred = (PredictorParams(lead_s=lead) if lead is not None
+                            and str(srcs[src]["pose_source"]).endswith("_predicted") else None)
+                    rig = Rig(srcs[src], ctrl, HANDS[hand], device_errors=dev, predictor=pred)
                     g = k_grid(9) if slow else grid
                     row = {"device": dev, "source": src, "controller": ctrl, "hand": hand, "evaluations": 0}
                     tied = [] if (slow or args.no_kt2) else ["KT/2"]
@@ -181,7 +194,8 @@ def run(args: argparse.Namespace) -> int:
     R.write_csv(out / "kmax.csv", ["device", "source", "controller", "hand", "evaluations", "cpu_s"] + curve_keys,
                 [[r["device"], r["source"], r["controller"], r["hand"], r["evaluations"], r["cpu_s"]]
                  + [r.get(k, "") for k in curve_keys] for r in kmax_rows])
-    pkeys = ["device", "source", "controller", "hand", "curve", "K", "B", "passive", "created_mj", "tol_mj", "created_tap_mj",
+    pkeys = ["device", "source", "controller", "hand", "curve", "K", "B", "passive", "created_mj", "tol_mj",
+             "created_tap_mj",
              "created_ramp_mj", "rule_gap_mj", "osc_rms_n", "force_rmse_n", "terminated"]
     R.write_csv(out / "zwidth.csv", pkeys, [[p.get(k, "") for k in pkeys] for p in points])
     if transp:
@@ -204,9 +218,9 @@ def run(args: argparse.Namespace) -> int:
                             "yes" if r["terminated"] else "no"])
     rp_h = ("source", "controller", "port energy created (mJ)", "port E end (mJ)", "force RMSE (N)", "terminated")
     rp_md = R.markdown_table(rp_h, rp_rows)
-    print("\n## Ramp push (controllers benchmark wall, K = 2,000 N/m, B = 2 N s/m; seed 5, 1.5 s): user port\n")
-    print(rp_md)
     if rp_rows:
+        print("\n## Ramp push (controllers benchmark wall, K = 2,000 N/m, B = 2 N s/m; seed 5, 1.5 s): user port\n")
+        print(rp_md)
         R.write_text(out / "ramp_push.md", rp_md)
         R.write_csv(out / "ramp_push.csv", rp_h, rp_rows)
     from mepam_env.kinematics.home import home_pose
@@ -221,7 +235,8 @@ def run(args: argparse.Namespace) -> int:
           f"(docs/zwidth.md): {(b_dev + DEFAULT_B) / 1e-3:,.0f} N/m at B = {DEFAULT_B:g} N s/m")
     pngs = plot_zwidth(kmax_rows, b_values, out, b_dev)
     R.write_text(out / "run.json", json.dumps({
-        "quick": bool(args.quick), "sources": sources, "controllers": controllers, "hands": hands,
+        "quick": bool(args.quick), "predictor_lead_s": args.predictor_lead_s, "sources": sources,
+        "controllers": controllers, "hands": hands,
         "b_values": b_values, "k_grid": list(map(float, grid)), "protocol": asdict(PROTOCOL), "notes": notes,
         "runtime_s": total.elapsed_s, "cpu_time_s": time.process_time(), "cpu": R.cpu_info()}, indent=2, default=str))
     for n in notes:
