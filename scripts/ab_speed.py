@@ -1,7 +1,9 @@
 """A/B of the env step in one process: an older mepam_env (copied as package mepam_env_before into
 $AB_BEFORE_DIR, default /tmp/ab) against this one, interleaved with Reacher-v5, thread CPU time.
 
-Set-up: git archive 9dd66a2 mepam_env | tar -x -C /tmp/ab && mv /tmp/ab/mepam_env /tmp/ab/mepam_env_before
+Set-up: git archive <before> mepam_env | tar -x -C /tmp/ab && mv /tmp/ab/mepam_env /tmp/ab/mepam_env_before
+        (README figures: <before> = 9dd66a2 for the compiled env kernels, 42da636 for the compiled control
+        step, profiles and port energy)
 Run:    python scripts/ab_speed.py '{}' 2000 6      (env kwargs as JSON, steps, repeats)
 """
 import json, os, statistics, sys, time
