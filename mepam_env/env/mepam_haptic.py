@@ -515,7 +515,7 @@ class MEPaMHapticEnv(gym.Env):
     def _capture_image(self, force: bool = False) -> None:
         if self.obs_mode != "image" or (not force and self._t + 1e-9 < self._next_image_t):
             return
-        self._image = self.sim.render_camera(*self.image_size)
+        self._image = self.sim.render_observation(*self.image_size)
         self._next_image_t += self._image_period
 
     def _observation(self, truth: Pose, filled: bool = False):

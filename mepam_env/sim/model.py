@@ -118,6 +118,15 @@ SITE_GROUP = 4
 LEG_GEOM_GROUP = 2
 """Geom group of the three cylindrical links (``leg{i}_cylinder``): the only geoms the leg camera
 draws with ``SimOptions.leg_camera_scene="legs"``."""
+COARSE_LEG_GEOM_GROUP = 4
+"""Geom group of the links' copies with ``SimOptions.leg_facets_coarse`` facets
+(``leg{i}_cylinder_coarse``): drawn instead of the links by leg-camera renders small enough
+for their facet error to stay below ``SimOptions.leg_facet_tol_px`` (:func:`leg_mesh_group`).
+(Site groups are separate: every site is in site group :data:`SITE_GROUP`.)"""
+OBS_GEOM_GROUP = 5
+"""Geom group of the coarse copies of the three links (``leg{i}_cylinder_obs``,
+``SimOptions.obs_leg_facets`` facets): the only geoms drawn for the agent's image observations
+(:meth:`~mepam_env.sim.MEPaMSim.render_observation`); hidden from every other render."""
 LEG_CAMERA_SCENES = ("legs", "all")
 
 
@@ -139,6 +148,18 @@ class SimOptions:
         ujoint_mass_kg, ujoint_radius_m: each universal-joint piece (cross, end), as a sphere.
         leg_facets: facets of the cylindrical links, drawn as an N-gon prism mesh
             (:func:`leg_mesh_vertices`, bound :func:`facet_sagitta_px`).
+        leg_facets_coarse: facets of the links' coarse copies (:data:`COARSE_LEG_GEOM_GROUP`),
+            drawn by the leg camera when their edge error :func:`facet_sagitta_px` at 0.1 m is
+            at most ``leg_facet_tol_px`` at the render's size (128 facets: 0.0047 px at
+            640 x 480, 0.015 px at 2048 x 1536, where the links are drawn). llvmpipe's cost is
+            mostly the links' thin side triangles: 4 times fewer make a 640 x 480 frame ~2.5x
+            cheaper.
+        leg_facet_tol_px: largest facet edge error (px, at 0.1 m) of the coarse copies for the leg
+            camera to draw them.
+        obs_leg_facets: facets of the links' coarse copies drawn (instead of the links) in the
+            agent's image observations (:data:`OBS_GEOM_GROUP`): a small frame needs no
+            thousandth-of-a-pixel silhouette, and llvmpipe's cost is mostly the links'
+            triangles (32 facets: 0.2 % of the radius, far below a pixel at 96 x 72).
         cylinder_slices: facets of every other (cosmetic) primitive (``visual.quality.numslices``).
         offsamples: multisamples of offscreen rendering (anti-aliasing) of every camera but the
             leg camera (``overview``, videos).
@@ -168,6 +189,9 @@ class SimOptions:
     ujoint_mass_kg: float = 0.005
     ujoint_radius_m: float = 0.008
     leg_facets: int = 512
+    leg_facets_coarse: int = 128
+    leg_facet_tol_px: float = 0.005
+    obs_leg_facets: int = 32
     cylinder_slices: int = 48
     offsamples: int = 4
     leg_camera_offsamples: int = 0
@@ -182,8 +206,12 @@ class SimOptions:
             raise ValueError(f"SimOptions.integrator must be one of {sorted(_INTEGRATORS)}, got {self.integrator!r}")
         if not 3 <= int(self.cylinder_slices) <= 1024:
             raise ValueError(f"SimOptions.cylinder_slices must be in [3, 1024], got {self.cylinder_slices!r}")
-        if not 8 <= int(self.leg_facets) <= 8192:
-            raise ValueError(f"SimOptions.leg_facets must be in [8, 8192], got {self.leg_facets!r}")
+        if not (_v.is_number(self.leg_facet_tol_px) and self.leg_facet_tol_px >= 0.0):
+            raise ValueError(f"SimOptions.leg_facet_tol_px must be >= 0 px, got {self.leg_facet_tol_px!r}")
+        for name in ("leg_facets", "leg_facets_coarse", "obs_leg_facets"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or int(v) != v or not 8 <= v <= 8192:
+                raise ValueError(f"SimOptions.{name} must be an integer in [8, 8192], got {v!r}")
         for name in ("pulley_mass_kg", "pulley_radius_m", "ujoint_mass_kg", "ujoint_radius_m", "sleeve_length_m"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"SimOptions.{name} must be > 0, got {getattr(self, name)!r}")
@@ -268,6 +296,14 @@ def facet_sagitta_px(camera: PinholeCamera, params: MEPaMParams, facets: int, di
 def _poly(linear: float) -> np.ndarray:
     """MuJoCo 4 stiffness/damping coefficients: the linear term only (no higher-order terms)."""
     return np.array([float(linear), 0.0, 0.0])
+
+
+def leg_mesh_group(camera: PinholeCamera, params: MEPaMParams, options: SimOptions) -> int:
+    """Geom group of the links a leg-camera render of ``camera`` (its size) draws: the coarse copies
+    (:data:`COARSE_LEG_GEOM_GROUP`) when their :func:`facet_sagitta_px` at 0.1 m is at most
+    ``options.leg_facet_tol_px``, else the links (:data:`LEG_GEOM_GROUP`)."""
+    fine = facet_sagitta_px(camera, params, options.leg_facets_coarse, 0.1) <= options.leg_facet_tol_px
+    return COARSE_LEG_GEOM_GROUP if fine else LEG_GEOM_GROUP
 
 
 def leg_mesh_radius(params: MEPaMParams, facets: int) -> float:
@@ -377,13 +413,14 @@ def build_spec(
     wb.lights[-1].castshadow = False
     wb.lights[-1].type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
 
-    if geometry is None:
-        leg_mesh = s.add_mesh(name="leg_cylinder")
-        leg_mesh.uservert = leg_mesh_vertices(p, o.leg_facets).reshape(-1)
-    else:
-        for i in LEGS:
-            leg_mesh = s.add_mesh(name=f"leg{i}_cylinder")
-            leg_mesh.uservert = leg_mesh_vertices(p, o.leg_facets, geometry.legs[i - 1]).reshape(-1)
+    for suffix, facets in (("", o.leg_facets), ("_coarse", o.leg_facets_coarse), ("_obs", o.obs_leg_facets)):
+        if geometry is None:
+            leg_mesh = s.add_mesh(name=f"leg_cylinder{suffix}")
+            leg_mesh.uservert = leg_mesh_vertices(p, facets).reshape(-1)
+        else:
+            for i in LEGS:
+                leg_mesh = s.add_mesh(name=f"leg{i}_cylinder{suffix}")
+                leg_mesh.uservert = leg_mesh_vertices(p, facets, geometry.legs[i - 1]).reshape(-1)
     kin = p if geometry is None else geometry
     platform = None
     for i in LEGS:
@@ -527,10 +564,11 @@ def _add_leg(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, i: int, geometry: 
     _set_inertial(link, p.link_mass_kg, (0, 0.5 * L, 0),
                   [p.link_mass_kg * (3 * (ro**2 + ri**2) + L**2) / 12.0, 0.5 * p.link_mass_kg * (ro**2 + ri**2),
                    p.link_mass_kg * (3 * (ro**2 + ri**2) + L**2) / 12.0])
-    g = link.add_geom(name=f"leg{i}_cylinder", type=mujoco.mjtGeom.mjGEOM_MESH,
-                      meshname="leg_cylinder" if geometry is None else f"leg{i}_cylinder")
-    g.material, g.contype, g.conaffinity, g.mass = "leg", 0, 0, 0.0
-    g.group = LEG_GEOM_GROUP
+    for suffix, group in (("", LEG_GEOM_GROUP), ("_coarse", COARSE_LEG_GEOM_GROUP), ("_obs", OBS_GEOM_GROUP)):
+        g = link.add_geom(name=f"leg{i}_cylinder{suffix}", type=mujoco.mjtGeom.mjGEOM_MESH,
+                          meshname=f"leg_cylinder{suffix}" if geometry is None else f"leg{i}_cylinder{suffix}")
+        g.material, g.contype, g.conaffinity, g.mass = "leg", 0, 0, 0.0
+        g.group = group
     s.add_tendon(name=f"leg{i}_belt")
     ten = s.tendons[-1]
     for jn, c in ((f"leg{i}_arm_b", 1.0), (f"leg{i}_arm_a", 1.0), (f"leg{i}_sun", -1.0)):

@@ -20,7 +20,8 @@ from .assembly import leg_joints
 from . import _kernels
 from .hand import DEFAULT_HAND, HandParams
 from ..kinematics.home import home_pose
-from .model import DEFAULT_CAMERA, DEFAULT_OPTIONS, HAND_GEOM_GROUP, LEG_GEOM_GROUP, LEGS, SimOptions, build_spec
+from .model import (DEFAULT_CAMERA, DEFAULT_OPTIONS, HAND_GEOM_GROUP, LEGS, OBS_GEOM_GROUP, SimOptions, build_spec,
+                    leg_mesh_group)
 from .physics import ACTUATOR_NAMES, Physics
 from .play import clearance_play
 
@@ -100,7 +101,8 @@ class MEPaMSim:
             "anchor_quat": d.mocap_quat[self._anchor_mocap],
         }
         self._renderers: dict[tuple[int, int, int], mujoco.Renderer] = {}
-        self._scene_options: dict[tuple[bool, bool], mujoco.MjvOption] = {}
+        self._scene_options: dict[tuple[bool, int | None], mujoco.MjvOption] = {}
+        self._leg_groups: dict[tuple, int] = {}
         self.set_pose(home_pose(self.params))
 
     # ---- state -----------------------------------------------------------------
@@ -361,16 +363,28 @@ class MEPaMSim:
             self._renderers[key] = r
         return r
 
-    def _scene_option(self, show_hand: bool, legs_only: bool = False) -> mujoco.MjvOption:
-        opt = self._scene_options.get((show_hand, legs_only))
+    def _scene_option(self, show_hand: bool, only_group: int | None = None) -> mujoco.MjvOption:
+        """MuJoCo's default groups (0-2), or only the geom group ``only_group``; the hand's group if ``show_hand``."""
+        opt = self._scene_options.get((show_hand, only_group))
         if opt is None:
             opt = mujoco.MjvOption()
-            if legs_only:
+            if only_group is not None:
                 opt.geomgroup[:] = 0
-                opt.geomgroup[LEG_GEOM_GROUP] = 1
+                opt.geomgroup[only_group] = 1
             opt.geomgroup[HAND_GEOM_GROUP] = 1 if show_hand else 0
-            self._scene_options[(show_hand, legs_only)] = opt
+            self._scene_options[(show_hand, only_group)] = opt
         return opt
+
+    def _leg_group(self, width: int, height: int) -> int | None:
+        """Geom group the leg camera draws at this size (None: every part, ``leg_camera_scene="all"``)."""
+        o = self.options
+        if o.leg_camera_scene != "legs":
+            return None
+        key = (int(width), int(height), o)
+        g = self._leg_groups.get(key)
+        if g is None:  # the coarsest links accurate enough at this size
+            g = self._leg_groups[key] = leg_mesh_group(self.camera.scaled(key[0], key[1]), self.params, o)
+        return g
 
     def render(
         self, camera: str = "overview", width: int = 640, height: int = 480, show_hand: bool = True,
@@ -380,13 +394,15 @@ class MEPaMSim:
         or with ``depth`` the float32 (H, W) depth in m.
 
         The leg camera renders with ``SimOptions.leg_camera_offsamples`` and draws what
-        ``SimOptions.leg_camera_scene`` says (default: the legs only); every other camera
-        draws the whole device with ``SimOptions.offsamples``.
+        ``SimOptions.leg_camera_scene`` says (default: the legs only, as the coarsest link mesh
+        whose facet error stays below ``SimOptions.leg_facet_tol_px`` at this size,
+        :func:`~mepam_env.sim.model.leg_mesh_group`); every other camera draws the whole device
+        with ``SimOptions.offsamples``.
         """
         o = self.options
         if camera == "leg_camera":
             r = self._renderer(width, height, o.leg_camera_offsamples)
-            opt = self._scene_option(show_hand, o.leg_camera_scene == "legs")
+            opt = self._scene_option(show_hand, self._leg_group(width, height))
         else:
             r = self._renderer(width, height, o.offsamples)
             opt = self._scene_option(show_hand)
@@ -411,6 +427,24 @@ class MEPaMSim:
         w = self.camera.width_px if width is None else int(width)
         h = self.camera.height_px if height is None else int(height)
         return self.render("leg_camera", w, h, show_hand)
+
+    def render_observation(self, width: int, height: int) -> np.ndarray:
+        """uint8 (H, W, 3) leg-camera frame for an agent's image observation.
+
+        Like :meth:`render_camera` (``camera.scaled(width, height)``, no hand, the leg camera's
+        multisamples), but with ``SimOptions.leg_camera_scene="legs"`` it draws the links'
+        coarse copies (geom group :data:`~mepam_env.sim.model.OBS_GEOM_GROUP`,
+        ``SimOptions.obs_leg_facets`` facets) instead of the 512-facet links the edge
+        extraction needs: the same white bands on black to a few thousandths of a pixel at
+        96 x 72, at a fraction of the software renderer's cost. With ``"all"`` (v0) it is
+        :meth:`render_camera`.
+        """
+        o = self.options
+        if o.leg_camera_scene != "legs":
+            return self.render_camera(width, height)
+        r = self._renderer(int(width), int(height), o.leg_camera_offsamples)
+        r.update_scene(self.data, camera="leg_camera", scene_option=self._scene_option(False, OBS_GEOM_GROUP))
+        return r.render()
 
     def close(self) -> None:
         """Free the renderers (OpenGL contexts)."""

@@ -64,7 +64,7 @@ def fit_edge(image3: np.ndarray, seed_line, margin_px: float, settings, vp=None,
     if vp is None:
         mode, vp = EK.FREE, np.zeros(3)
     else:
-        mode, vp = (EK.PENCIL_PARALLEL if vp_at_infinity else EK.PENCIL_POINT), np.asarray(vp, dtype=np.float64)
+        mode, vp = (EK.PENCIL_PARALLEL if vp_at_infinity else EK.PENCIL_POINT), np.array(vp, dtype=np.float64)
     line = np.empty(3)
     stats = np.empty(8)
     seed = np.asarray(seed_line, dtype=np.float64)

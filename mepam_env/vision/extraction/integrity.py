@@ -59,13 +59,23 @@ frames cover 0.5-0.6 of it at the extremes of the workspace (renders at 640 x 48
 0.16 (test_extraction::test_tilted_camera_finite_vanishing_points)."""
 
 
+@functools.lru_cache(maxsize=32)
+def _leg_directions(camera: PinholeCamera, params: MEPaMParams) -> tuple[np.ndarray, np.ndarray]:
+    """Leg directions y_i in F0 and in the camera frame (rows, read-only; cached: both are immutable)."""
+    _, _, y, _ = params.leg_frames()
+    y_cam = y @ camera.camera_to_f0
+    for a in (y, y_cam):
+        a.setflags(write=False)
+    return y, y_cam
+
+
 def _axis_point(pair: np.ndarray, i: int, camera: PinholeCamera, params: MEPaMParams):
     """(A_i in F0, y_i) of leg i from its two lines, or (None, reason)."""
     c1, c2, u, d = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     if not (CFK.line_to_normal(pair[0], camera.K, c1) and CFK.line_to_normal(pair[1], camera.K, c2)):
         return None, "an edge line is unusable"
-    _, _, y, _ = params.leg_frames()
-    y_cam = camera.camera_to_f0.T @ y[i]
+    y, y_cams = _leg_directions(camera, params)
+    y_cam = y_cams[i].copy()
     st = CFK.edge_normals_to_axis(c1, c2, y_cam, params.leg_radius_m, u, d)
     if st != CFK.OK:
         return None, CFK.STATUS_TEXT[st]
@@ -139,9 +149,9 @@ def check_extraction(lines: np.ndarray, segments_px: np.ndarray, camera: Pinhole
             mid = 0.5 * (segments_px[i, j, 0] + segments_px[i, j, 1])
             if not (np.all(np.isfinite(ln)) and np.all(np.isfinite(mid))):
                 return False, f"leg {i + 1} edge {j}: not finite"
-            e = LD.pencil_normals(vps[i], mid[None])[0]
-            n = ln[:2] / math.hypot(ln[0], ln[1])
-            ang = math.asin(min(1.0, abs(n[0] * e[1] - n[1] * e[0])))
+            e = LD.pencil_normal(vps[i], mid)
+            h = math.hypot(ln[0], ln[1])
+            ang = math.asin(min(1.0, abs(ln[0] / h * e[1] - ln[1] / h * e[0])))
             if ang > DIRECTION_TOL_RAD:
                 return False, (f"leg {i + 1} edge {j}: {math.degrees(ang):.2f} deg from the leg's vanishing-point "
                                "direction")

@@ -41,11 +41,15 @@ SOBEL_STEP = 4.0 * 255.0
 """Peak 3x3 Sobel response to a sharp 0 -> 255 step; a vote of 1 ~ one pixel of edge length."""
 
 
+@functools.lru_cache(maxsize=32)
 def vanishing_points(camera: PinholeCamera, params: MEPaMParams) -> np.ndarray:
-    """Homogeneous image vanishing points (3, 3) of the leg directions y_i (rows; unit norm)."""
+    """Homogeneous image vanishing points (3, 3) of the leg directions y_i (rows; unit norm; read-only,
+    cached per camera and parameters: both are immutable)."""
     _, _, y, _ = params.leg_frames()
     v = (y @ camera.camera_to_f0) @ camera.K.T  # K R^T y_i, row-wise
-    return v / np.linalg.norm(v, axis=1, keepdims=True)
+    out = v / np.linalg.norm(v, axis=1, keepdims=True)
+    out.setflags(write=False)
+    return out
 
 
 def is_parallel(v: np.ndarray, camera: PinholeCamera) -> bool:
@@ -65,14 +69,24 @@ def pencil_normals(v: np.ndarray, points) -> np.ndarray:
     return np.column_stack([-d[:, 1], d[:, 0]])
 
 
+def pencil_normal(v: np.ndarray, point) -> tuple[float, float]:
+    """Unit normal e of the pencil line through v and one point (u, v): :func:`pencil_normals`
+    of a single point, in scalar arithmetic (the per-frame checks call it a dozen times)."""
+    d0 = float(v[0]) - float(v[2]) * float(point[0])
+    d1 = float(v[1]) - float(v[2]) * float(point[1])
+    nrm = math.sqrt(d0 * d0 + d1 * d1)
+    return -d1 / nrm, d0 / nrm
+
+
 def line_index(line, v: np.ndarray, camera: PinholeCamera) -> float:
     """Pencil index ``s`` (px) of a line of the pencil through v."""
-    c0 = _centre(camera)
-    n = np.asarray(line[:2], float) / math.hypot(line[0], line[1])
-    c = float(line[2]) / math.hypot(line[0], line[1])
-    p0 = c0 - (n @ c0 + c) * n  # foot of c0 on the line
-    e = pencil_normals(v, p0[None])[0]
-    return float(e @ (p0 - c0))
+    cu, cv = 0.5 * camera.width_px, 0.5 * camera.height_px
+    h = math.hypot(line[0], line[1])
+    nu, nv, c = float(line[0]) / h, float(line[1]) / h, float(line[2]) / h
+    off = nu * cu + nv * cv + c
+    pu, pv = cu - off * nu, cv - off * nv  # foot of the image centre on the line
+    eu, ev = pencil_normal(v, (pu, pv))
+    return eu * (pu - cu) + ev * (pv - cv)
 
 
 def line_from_index(s: float, v: np.ndarray, camera: PinholeCamera) -> np.ndarray:
