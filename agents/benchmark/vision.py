@@ -19,10 +19,18 @@ paper's camera):
    same run, with their ratio; and the env's steps/s with image observations (96 x 72) and
    with the ``vision_image`` pose source (640 x 480 at 250 Hz), also against v0's settings
    (``camera=PinholeCamera(roll_rad=0.0)`` and the simulator's ``options`` set to v0's
-   leg-camera rendering). MuJoCo renders through whatever OpenGL ``MUJOCO_GL`` gives
+   leg-camera rendering), and against today's settings with the 512-facet links at every size
+   and in the image observations (``SimOptions(leg_facet_tol_px=0, obs_leg_facets=512)``, the
+   leg camera before the coarse link copies). Render times are given in wall time and in CPU
+   time (``time.process_time``: llvmpipe's rasteriser threads included), the extraction in wall
+   and thread time; ``LP_NUM_THREADS`` is printed. The env runs interleave the three settings
+   over 5 rounds and report the median and the range of the per-round ratios. MuJoCo renders through whatever OpenGL ``MUJOCO_GL`` gives
    (EGL: a GPU if there is one, else Mesa's llvmpipe); nothing here assumes either, and
    ``--timing-only`` measures just this part on a new machine. A subprocess also times
    rendering with ``LP_NUM_THREADS=1`` (llvmpipe on one core; no effect on a GPU).
+
+4. With ``--facets N ...``: the 640 x 480 trade-off between the link facets the leg camera draws
+   and the accuracy (the same poses) and frames/s.
 
 Outputs (``--out``): ``vision.md`` (the tables, also printed), ``vision_accuracy.csv``,
 ``vision_lines.csv``, ``vision_speed.csv``, ``vision_env_speed.csv``, ``vision_poses.csv``
@@ -33,13 +41,8 @@ a leg end).
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import json
 import math
 import os
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # read once, when mujoco is imported (by mepam_env.sim, below)
@@ -49,20 +52,18 @@ import numpy as np  # noqa: E402
 
 from mepam_env.kinematics import sample_workspace_poses  # noqa: E402
 from mepam_env.sim import MEPaMSim, SimOptions  # noqa: E402
-from mepam_env.vision import (PinholeCamera, estimate_pose_from_lines, extract_leg_lines,  # noqa: E402
-                              leg_edge_lines, line_distance_px)
+from mepam_env.vision import (estimate_pose_from_lines, extract_leg_lines, leg_edge_lines,  # noqa: E402
+                              line_distance_px)
 
 from ..paths import results_dir, results_help
 from . import report as R  # noqa: E402
+from .vision_speed import (MAIN512_RENDER, RESOLUTIONS, V0_CAMERA, V0_RENDER,  # noqa: E402,F401
+                           _frame_times, env_speed_study, env_speed_table, lp_num_threads,
+                           render_single_thread_ms, speed_ratio_table, speed_study, speed_table)
 
-RESOLUTIONS = ((2048, 1536), (640, 480))
 LEG_BGR = ((60, 60, 255), (60, 220, 60), (255, 140, 40))  # leg 1 red, 2 green, 3 blue (BGR)
 
 
-V0_CAMERA = PinholeCamera(roll_rad=0.0)
-"""MEPaM-Haptic-v0's leg camera (no roll: leg 1's edges horizontal)."""
-V0_RENDER = {"leg_camera_offsamples": 4, "leg_camera_scene": "all"}
-"""v0's leg-camera rendering (``SimOptions`` fields): 4 multisamples, every part drawn."""
 DEFAULT_SEED = 20261216
 
 
@@ -79,6 +80,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--n-poses-large", type=int, default=50, help="of them, rendered at 2048 x 1536 too")
     parser.add_argument("--seed", type=int, default=DEFAULT_SEED, help="seed of the pose sampler")
     parser.add_argument("--v0", action="store_true", help="also the accuracy with v0's camera and rendering")
+    parser.add_argument("--facets", type=int, nargs="*", default=[],
+                        help="also the 640 x 480 trade-off: accuracy and frames/s with the leg camera's links "
+                             "drawn with each of these facet counts (e.g. 32 64 128 256 512)")
     parser.add_argument("--timing-only", action="store_true",
                         help="only the speed tables (render, extraction, estimation, env steps/s vs v0's settings)")
 
@@ -175,173 +179,42 @@ def line_table(studies) -> tuple[list[str], list[list]]:
     return headers, rows
 
 
-# ---- 3: speed ---------------------------------------------------------------------------
+# ---- facets: accuracy vs frames/s at 640 x 480 ---------------------------------------------
 
 
-def _median_ms(fn, n: int) -> float:
-    ts = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return 1e3 * float(np.median(ts))
+def facet_tradeoff(facets, poses, n_speed: int, rounds: int = 2) -> tuple[list[str], list[list]]:
+    """Per facet count N, the 640 x 480 leg camera drawing its links with N facets
+    (``SimOptions(leg_facets_coarse=N, leg_facet_tol_px=1.0)``): accuracy on ``poses`` (failed, median,
+    p90, max, share beyond 1e-4 m) and the pipeline's frames/s (wall and CPU, best of ``rounds``
+    alternating rounds on the first ``n_speed`` poses)."""
+    from mepam_env.sim.model import facet_sagitta_px
 
-
-def _frame_times(sim, poses, width: int, height: int) -> dict:
-    """Median per-frame render, extraction (no prior / tracking) and estimation times of one simulator."""
-    cam = sim.camera.scaled(width, height)
-    frames = []
-    for pose in poses:
-        sim.set_pose(pose)
-        sim.render_camera(width, height)  # warm-up (renderer creation, first frame)
-        frames.append((pose, sim.render_camera(width, height)))
-    render_ms = []
-    for pose, _ in frames:
-        sim.set_pose(pose)
-        render_ms.append(_median_ms(lambda: sim.render_camera(width, height), 3))
-    extract_leg_lines(frames[0][1], cam)  # warm-up (JIT caches)
-    det = float(np.median([_median_ms(lambda im=im: extract_leg_lines(im, cam), 3) for _, im in frames]))
-    trk = float(np.median([_median_ms(lambda im=im, p=p: extract_leg_lines(im, cam, prior=p), 3)
-                           for p, im in frames]))
-    lines = extract_leg_lines(frames[0][1], cam).lines
-    est_us = R.median_call_time_us(estimate_pose_from_lines, lines, cam, n_batches=10)
-    rnd = float(np.median(render_ms))
-    total = rnd + trk + est_us * 1e-3
-    return {"render_ms": rnd, "extract_detect_ms": det, "extract_track_ms": trk, "estimate_us": est_us,
-            "total_ms": total, "fps": 1e3 / total, "fps_without_render": 1e3 / (trk + est_us * 1e-3)}
-
-
-def speed_study(sim, sim_v0, poses, n_frames: int, rounds: int = 2) -> list[dict]:
-    """Per resolution, today's settings and v0's, timed in alternating rounds (best median of the rounds)."""
-    out = []
-    for width, height in RESOLUTIONS:
-        best = {}
-        for _ in range(rounds):
-            for label, s in (("today", sim), ("v0", sim_v0)):
-                t = _frame_times(s, poses[:n_frames], width, height)
-                prev = best.get(label)
-                best[label] = t if prev is None else {k: min(prev[k], t[k]) if "fps" not in k else max(prev[k], t[k])
-                                                      for k in t}
-        for label in ("today", "v0"):
-            out.append(dict(best[label], image=f"{width}x{height}", settings=label))
-    return out
-
-
-def _env_steps_per_s(kwargs: dict, v0: bool, steps: int, seed: int = 0) -> "callable":
-    """A closure timing ``steps`` random-action steps of the env (v0's camera and rendering if ``v0``)."""
-    import gymnasium as gym
-
-    import mepam_env  # noqa: F401  (registers the env)
-
-    kw = dict(kwargs, camera=V0_CAMERA) if v0 else dict(kwargs)
-    env = gym.make("MEPaM-Haptic-v0", disable_env_checker=True, **kw)
-    if v0:
-        sim = env.unwrapped.sim
-        sim.options = dataclasses.replace(sim.options, **V0_RENDER)  # read by every render
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
-
-    def loop(n):
-        for _ in range(n):
-            _, _, term, trunc, _ = env.step(env.action_space.sample())
-            if term or trunc:
-                env.reset()
-
-    loop(max(10, steps // 10))  # warm-up
-
-    def timed():
-        t0 = time.perf_counter()
-        loop(steps)
-        return steps / (time.perf_counter() - t0)
-
-    timed.close = env.close
-    return timed
-
-
-def env_speed_study(quick: bool) -> list[dict]:
-    """Steps/s (best of alternating repeats) with image observations and with vision_image, today vs v0."""
-    cfgs = [("image obs 96x72", {"obs_mode": "image"}, 500 if quick else 2000),
-            ("plucker / vision_image 640x480", {"pose_source": "vision_image"}, 100 if quick else 300)]
-    out = []
-    for label, kwargs, steps in cfgs:
-        runs = {"today": _env_steps_per_s(kwargs, False, steps), "v0": _env_steps_per_s(kwargs, True, steps)}
-        best = {k: 0.0 for k in runs}
-        for _ in range(2):
-            for k, fn in runs.items():
-                best[k] = max(best[k], fn())
-        for fn in runs.values():
-            fn.close()
-        out.append({"config": label, "today_steps_per_s": best["today"], "v0_steps_per_s": best["v0"],
-                    "ratio": best["today"] / best["v0"]})
-    return out
-
-
-_RENDER_ONLY = r"""
-import json, os, sys, time
-os.environ.setdefault("MUJOCO_GL", "egl")
-import numpy as np
-from mepam_env.kinematics import sample_workspace_poses
-from mepam_env.sim import MEPaMSim
-sim = MEPaMSim()
-out = {}
-for w, h in json.loads(sys.argv[1]):
-    ts = []
-    for pose in sample_workspace_poses(np.random.default_rng(0), int(sys.argv[2])):
-        sim.set_pose(pose)
-        sim.render_camera(w, h)
-        t0 = time.perf_counter(); sim.render_camera(w, h); ts.append(time.perf_counter() - t0)
-    out[f"{w}x{h}"] = 1e3 * float(np.median(ts))
-print(json.dumps(out))
-"""
-
-
-def render_single_thread_ms(n_frames: int) -> dict[str, float]:
-    """Median render time (ms) per resolution with ``LP_NUM_THREADS=1`` (llvmpipe on one core)."""
-    env = dict(os.environ, LP_NUM_THREADS="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    root = Path(__file__).resolve().parents[2]
-    env["PYTHONPATH"] = str(root) + os.pathsep + env.get("PYTHONPATH", "")
+    sims = {n: MEPaMSim(options=SimOptions(leg_facets_coarse=n, leg_facet_tol_px=1.0)) for n in facets}
     try:
-        res = subprocess.run([sys.executable, "-c", _RENDER_ONLY, json.dumps(RESOLUTIONS), str(n_frames)],
-                             env=env, capture_output=True, text=True, timeout=600, check=True)
-        return json.loads(res.stdout.strip().splitlines()[-1])
-    except (subprocess.SubprocessError, ValueError, IndexError) as exc:  # report, never fail the benchmark
-        print(f"single-thread render measurement failed: {exc}", file=sys.stderr)
-        return {}
-
-
-def speed_table(speed, render_1t) -> tuple[list[str], list[list]]:
-    headers = ["image", "settings", "render (ms)", "render, llvmpipe 1 thread (ms)", "extract, no prior (ms)",
-               "extract, tracking (ms)", "estimate (us)", "render+track+estimate (ms)", "frames/s",
-               "frames/s without render"]
+        acc = {n: accuracy_study(s, poses, 640, 480) for n, s in sims.items()}
+        speed = {n: None for n in facets}
+        for _ in range(rounds):
+            for n, s in sims.items():
+                t = _frame_times(s, poses[:n_speed], 640, 480)
+                prev = speed[n]
+                speed[n] = t if prev is None else {k: min(prev[k], t[k]) if "fps" not in k else max(prev[k], t[k])
+                                                   for k in t}
+        cam = sims[facets[0]].camera.scaled(640, 480)
+        params = sims[facets[0]].params
+    finally:
+        for s in sims.values():
+            s.close()
+    headers = ["link facets", "facet edge error at 0.1 m (px)", "failed", "median pos err (m)", "p90 pos err (m)",
+               "max pos err (m)", f"frames > {BEYOND_M:g} m", "render wall (ms)", "render CPU (ms)",
+               "frames/s wall", "frames/s CPU"]
     rows = []
-    for s in speed:
-        r1 = render_1t.get(s["image"]) if s["settings"] == "today" else None
-        rows.append([s["image"], s["settings"], f"{s['render_ms']:.1f}", f"{r1:.1f}" if r1 else "n/a",
-                     f"{s['extract_detect_ms']:.2f}", f"{s['extract_track_ms']:.2f}", f"{s['estimate_us']:.1f}",
-                     f"{s['total_ms']:.1f}", f"{s['fps']:.1f}", f"{s['fps_without_render']:.0f}"])
+    for n in facets:
+        p = _stats(r["pos_err_m"] for r in acc[n]["rows"])
+        t = speed[n]
+        rows.append([str(n), f"{facet_sagitta_px(cam, params, n, 0.1):.4f}", f"{p['total'] - p['n']}/{p['total']}",
+                     R.fmt_sci(p["median"]), R.fmt_sci(p["p90"]), R.fmt_sci(p["max"]), f"{100 * p['beyond']:.1f} %",
+                     f"{t['render_ms']:.1f}", f"{t['render_cpu_ms']:.1f}", f"{t['fps']:.1f}", f"{t['fps_cpu']:.1f}"])
     return headers, rows
-
-
-def speed_ratio_table(speed) -> tuple[list[str], list[list]]:
-    """Today / v0 per image size: time ratios (v0 time / today's: > 1 is faster) and the frame-rate ratio."""
-    headers = ["image", "render speed-up", "extract (no prior) speed-up", "extract (tracking) speed-up",
-               "estimate speed-up", "frames/s today", "frames/s v0", "frames/s ratio"]
-    rows = []
-    by = {(s["image"], s["settings"]): s for s in speed}
-    for width, height in RESOLUTIONS:
-        t, v = by[(f"{width}x{height}", "today")], by[(f"{width}x{height}", "v0")]
-        rows.append([f"{width}x{height}"] + [f"{v[k] / t[k]:.2f}x" for k in
-                                             ("render_ms", "extract_detect_ms", "extract_track_ms", "estimate_us")]
-                    + [f"{t['fps']:.1f}", f"{v['fps']:.1f}", f"{t['fps'] / v['fps']:.2f}x"])
-    return headers, rows
-
-
-def env_speed_table(env_speed) -> tuple[list[str], list[list]]:
-    headers = ["env (1 kHz control)", "steps/s today", "real-time factor today", "steps/s v0 settings",
-               "real-time factor v0", "ratio"]
-    return headers, [[e["config"], f"{e['today_steps_per_s']:,.0f}", f"{e['today_steps_per_s'] / 1e3:.2f}",
-                      f"{e['v0_steps_per_s']:,.0f}", f"{e['v0_steps_per_s'] / 1e3:.2f}", f"{e['ratio']:.2f}x"]
-                     for e in env_speed]
 
 
 # ---- overlay ----------------------------------------------------------------------------
@@ -395,39 +268,49 @@ def run(args: argparse.Namespace) -> int:
     n_large = min(n, 5 if args.quick else args.n_poses_large)
     out = R.ensure_dir(args.out)
     poses = sample_workspace_poses(np.random.default_rng(args.seed), n)
-    sim, sim_v0 = MEPaMSim(), v0_sim()
+    sim, sim_v0, sim_512 = MEPaMSim(), v0_sim(), MEPaMSim(options=SimOptions(**MAIN512_RENDER))
     studies = []
     try:
         if not args.timing_only:
             v0 = sim_v0 if args.v0 else None
             studies = [accuracy_study(sim, poses[:n_large], 2048, 1536, v0), accuracy_study(sim, poses, 640, 480, v0)]
         n_speed = 3 if args.quick else 10
-        speed = speed_study(sim, sim_v0, poses, n_speed, rounds=1 if args.quick else 2)
+        speed = speed_study({"today": sim, "512-facet links": sim_512, "v0": sim_v0}, poses, n_speed,
+                            rounds=1 if args.quick else 2)
         render_1t = render_single_thread_ms(n_speed)
         if studies:
             rows = studies[0]["rows"]
             best = min(range(len(rows)), key=lambda k: rows[k]["pos_err_m"] if rows[k]["ok"] else math.inf)
             save_overlay(sim, poses[best], out / "vision_overlay.png")
     finally:
-        sim.close()
-        sim_v0.close()
+        for s in (sim, sim_v0, sim_512):
+            s.close()
+    facet_rows = facet_tradeoff(list(args.facets), poses, n_speed, 1 if args.quick else 2) if args.facets else None
     env_speed = env_speed_study(args.quick)
 
     s_h, s_r = speed_table(speed, render_1t)
     q_h, q_r = speed_ratio_table(speed)
     e_h, e_r = env_speed_table(env_speed)
     what = "timing only" if args.timing_only else f"{n} workspace poses at 640x480, {n_large} at 2048x1536"
-    parts = [f"# Vision: edge lines from rendered images ({what}, seed {args.seed})", R.cpu_summary()]
+    parts = [f"# Vision: edge lines from rendered images ({what}, seed {args.seed})",
+             R.cpu_summary() + f"; LP_NUM_THREADS: {lp_num_threads()}; MUJOCO_GL: {os.environ.get('MUJOCO_GL')}"]
     if studies:
         a_h, a_r = accuracy_table(studies)
         l_h, l_r = line_table(studies)
         parts += ["## Pose accuracy (B_1 position, geodesic orientation angle)", R.markdown_table(a_h, a_r),
                   "## Line accuracy (distance to the exact edge at both ends of the visible segment)",
                   R.markdown_table(l_h, l_r)]
-    parts += ["## Speed per frame (median; today's settings and v0's, same run)", R.markdown_table(s_h, s_r),
-              "## Speed-up over v0's settings (v0 time / today's time)", R.markdown_table(q_h, q_r),
-              "## Env steps/s (random actions; today's settings vs v0's, alternating repeats)",
+    parts += ["## Speed per frame (median; today's settings, the 512-facet links and v0's, same run; CPU = "
+              "process time of the render, llvmpipe's threads included, and thread time of the extraction)",
+              R.markdown_table(s_h, s_r),
+              "## Speed-up over v0's settings and the 512-facet links (their time / today's time)",
+              R.markdown_table(q_h, q_r),
+              "## Env steps/s (random actions; interleaved rounds, median and range of the per-round ratios)",
               R.markdown_table(e_h, e_r)]
+    if facet_rows is not None:
+        parts += [f"## 640 x 480 trade-off: link facets vs accuracy ({n} poses) and frames/s",
+                  R.markdown_table(*facet_rows)]
+        R.write_csv(out / "vision_facets.csv", *facet_rows)
     text = "\n\n".join(parts)
     print(text)
     R.write_text(out / "vision.md", text)
