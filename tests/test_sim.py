@@ -293,7 +293,8 @@ def _marker_sim(cam: PinholeCamera, points: np.ndarray, radius: float) -> MEPaMS
             g.material = "marker"
             g.rgba = [1.0, 0.0, 0.0, 1.0]
             g.group = LEG_GEOM_GROUP  # the leg camera draws only this group
-    return MEPaMSim(camera=cam, spec_hook=hook)
+    # tolerance 0: the leg camera draws group 2 at every size (not the links' coarse copies' group)
+    return MEPaMSim(camera=cam, spec_hook=hook, options=SimOptions(leg_facet_tol_px=0.0))
 
 
 @pytest.mark.parametrize("size", [(2048, 1536), (640, 480)])

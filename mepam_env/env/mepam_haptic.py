@@ -78,7 +78,8 @@ class MEPaMHapticEnv(gym.Env):
     ``obs_mode="plucker"`` (default): a flat float32 ``Box`` of 62 elements (the
     legs' Plücker coordinates, encoder angles and rates, estimated pose and twist,
     desired wrench, last action, estimate status); ``"image"``: a ``Dict`` with the
-    uint8 leg-camera image (``image_size``) and the same proprioception;
+    uint8 leg-camera image (``image_size``; rendered at ``camera_hz`` and held between frames,
+    as a camera's frames are, by ``MEPaMSim.render_observation``) and the same proprioception;
     ``"state"``: 42 elements of ground truth. The element-by-element tables are in
     :mod:`mepam_env.env.observations`.
 

@@ -117,7 +117,9 @@ SITE_GROUP = 4
 """Site group of every site (never drawn)."""
 LEG_GEOM_GROUP = 2
 """Geom group of the three cylindrical links (``leg{i}_cylinder``): the only geoms the leg camera
-draws with ``SimOptions.leg_camera_scene="legs"``."""
+draws with ``SimOptions.leg_camera_scene="legs"`` at sizes where their coarse copies
+(:data:`COARSE_LEG_GEOM_GROUP`) are not accurate enough (:func:`leg_mesh_group`; always with
+``SimOptions(leg_facet_tol_px=0)``)."""
 COARSE_LEG_GEOM_GROUP = 4
 """Geom group of the links' copies with ``SimOptions.leg_facets_coarse`` facets
 (``leg{i}_cylinder_coarse``): drawn instead of the links by leg-camera renders small enough
