@@ -112,7 +112,8 @@ def _env_steps_per_s(kwargs: dict, settings: str, steps: int, seed: int = 0) -> 
     kw = dict(kwargs, camera=V0_CAMERA) if v0 else dict(kwargs)
     if settings == "512-facet links":
         kw["sim_options"] = SimOptions(**MAIN512_RENDER)
-    env = gym.make("MEPaM-Haptic-v0", disable_env_checker=True, **kw)
+    # v1 for today's leg camera (v0's entry point sets v0's camera and rendering by default)
+    env = gym.make("MEPaM-Haptic-v0" if v0 else mepam_env.ENV_ID, disable_env_checker=True, **kw)
     if v0:
         sim = env.unwrapped.sim
         sim.options = dataclasses.replace(sim.options, **V0_RENDER)  # read by every render

@@ -314,11 +314,14 @@ def leg_mesh_radius(params: MEPaMParams, facets: int) -> float:
     return 2.0 * params.leg_radius_m / (1.0 + math.cos(math.pi / facets))
 
 
-def leg_mesh_vertices(params: MEPaMParams, facets: int, leg=None) -> np.ndarray:
+def leg_mesh_vertices(params: MEPaMParams, facets: int, leg=None, half_turn: bool = False) -> np.ndarray:
     """(2N, 3) vertices of the cylindrical link in its frame: an N-gon prism of axis +y
     from 0 to ``link_length_m`` (the compiler takes the convex hull); ``leg`` (a
-    LegGeometry) overrides the radius and length."""
-    a = 2.0 * math.pi * np.arange(facets) / facets
+    LegGeometry) overrides the radius and length. ``half_turn``: turned by half a facet about
+    the axis, so that (N a multiple of 4) its x and z extents are ``R_v cos(pi/N) < R``: the link
+    copies then never widen the model's bounding box (``stat.extent``, which sets the renderer's
+    near plane), and every render of the links stays as it is without them."""
+    a = 2.0 * math.pi * (np.arange(facets) + (0.5 if half_turn else 0.0)) / facets
     rv = leg_mesh_radius(params if leg is None else leg, facets)
     ring = np.column_stack([rv * np.cos(a), np.zeros(facets), rv * np.sin(a)])
     top = ring + np.array([0.0, params.link_length_m if leg is None else leg.link_length_m, 0.0])
@@ -418,11 +421,11 @@ def build_spec(
     for suffix, facets in (("", o.leg_facets), ("_coarse", o.leg_facets_coarse), ("_obs", o.obs_leg_facets)):
         if geometry is None:
             leg_mesh = s.add_mesh(name=f"leg_cylinder{suffix}")
-            leg_mesh.uservert = leg_mesh_vertices(p, facets).reshape(-1)
+            leg_mesh.uservert = leg_mesh_vertices(p, facets, half_turn=bool(suffix)).reshape(-1)
         else:
             for i in LEGS:
                 leg_mesh = s.add_mesh(name=f"leg{i}_cylinder{suffix}")
-                leg_mesh.uservert = leg_mesh_vertices(p, facets, geometry.legs[i - 1]).reshape(-1)
+                leg_mesh.uservert = leg_mesh_vertices(p, facets, geometry.legs[i - 1], bool(suffix)).reshape(-1)
     kin = p if geometry is None else geometry
     platform = None
     for i in LEGS:
