@@ -58,7 +58,7 @@ from mepam_env.vision import (estimate_pose_from_lines, extract_leg_lines, leg_e
 from ..paths import results_dir, results_help
 from . import report as R  # noqa: E402
 from .vision_speed import (MAIN512_RENDER, RESOLUTIONS, V0_CAMERA, V0_RENDER,  # noqa: E402,F401
-                           _frame_times, env_speed_study, env_speed_table, lp_num_threads,
+                           frame_times, env_speed_study, env_speed_table, lp_num_threads,
                            render_single_thread_ms, speed_ratio_table, speed_study, speed_table)
 
 LEG_BGR = ((60, 60, 255), (60, 220, 60), (255, 140, 40))  # leg 1 red, 2 green, 3 blue (BGR)
@@ -195,7 +195,7 @@ def facet_tradeoff(facets, poses, n_speed: int, rounds: int = 2) -> tuple[list[s
         speed = {n: None for n in facets}
         for _ in range(rounds):
             for n, s in sims.items():
-                t = _frame_times(s, poses[:n_speed], 640, 480)
+                t = frame_times(s, poses[:n_speed], 640, 480)
                 prev = speed[n]
                 speed[n] = t if prev is None else {k: min(prev[k], t[k]) if "fps" not in k else max(prev[k], t[k])
                                                    for k in t}

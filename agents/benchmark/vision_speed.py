@@ -50,7 +50,7 @@ def lp_num_threads() -> str:
     return os.environ.get("LP_NUM_THREADS", f"unset ({os.cpu_count()} cores)")
 
 
-def _frame_times(sim, poses, width: int, height: int) -> dict:
+def frame_times(sim, poses, width: int, height: int) -> dict:
     """Median per-frame render, extraction (no prior / tracking) and estimation times of one simulator."""
     cam = sim.camera.scaled(width, height)
     frames = []
@@ -92,7 +92,7 @@ def speed_study(sims: dict, poses, n_frames: int, rounds: int = 2) -> list[dict]
         best = {}
         for _ in range(rounds):
             for label, s in sims.items():
-                t = _frame_times(s, poses[:n_frames], width, height)
+                t = frame_times(s, poses[:n_frames], width, height)
                 prev = best.get(label)
                 best[label] = t if prev is None else {k: min(prev[k], t[k]) if "fps" not in k else max(prev[k], t[k])
                                                       for k in t}
