@@ -79,7 +79,8 @@ class MEPaMHapticEnv(gym.Env):
     ``obs_mode="plucker"`` (default): a flat float32 ``Box`` of 62 elements (the
     legs' Plücker coordinates, encoder angles and rates, estimated pose and twist,
     desired wrench, last action, estimate status); ``"image"``: a ``Dict`` with the
-    uint8 leg-camera image (``image_size``) and the same proprioception;
+    uint8 leg-camera image (``image_size``; rendered at ``camera_hz`` and held between frames,
+    as a camera's frames are, by ``MEPaMSim.render_observation``) and the same proprioception;
     ``"state"``: 42 elements of ground truth. The element-by-element tables are in
     :mod:`mepam_env.env.observations`.
 
@@ -531,7 +532,7 @@ class MEPaMHapticEnv(gym.Env):
     def _capture_image(self, force: bool = False) -> None:
         if self.obs_mode != "image" or (not force and self._t + 1e-9 < self._next_image_t):
             return
-        self._image = self.sim.render_camera(*self.image_size)
+        self._image = self.sim.render_observation(*self.image_size)
         self._next_image_t += self._image_period
 
     def _observation(self, truth: Pose, filled: bool = False):

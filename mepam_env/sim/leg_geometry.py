@@ -12,6 +12,7 @@ from ..geometry import DeviceGeometry
 from ..kinematics.home import home_pose
 from ..params import MEPaMParams
 from ..vision.camera import PinholeCamera
+from .options import COARSE_LEG_GEOM_GROUP, LEG_GEOM_GROUP
 
 LEGS = (1, 2, 3)
 
@@ -64,11 +65,23 @@ def leg_mesh_radius(params: MEPaMParams, facets: int) -> float:
     return 2.0 * params.leg_radius_m / (1.0 + math.cos(math.pi / facets))
 
 
-def leg_mesh_vertices(params: MEPaMParams, facets: int, leg=None) -> np.ndarray:
+def leg_mesh_group(camera: PinholeCamera, params: MEPaMParams, options) -> int:
+    """Geom group of the links a leg-camera render of ``camera`` (its size) draws (``options``: a
+    :class:`~mepam_env.sim.options.SimOptions`): the coarse copies (``COARSE_LEG_GEOM_GROUP``) when
+    their :func:`facet_sagitta_px` at 0.1 m is at most ``options.leg_facet_tol_px``, else the links
+    (``LEG_GEOM_GROUP``)."""
+    fine = facet_sagitta_px(camera, params, options.leg_facets_coarse, 0.1) <= options.leg_facet_tol_px
+    return COARSE_LEG_GEOM_GROUP if fine else LEG_GEOM_GROUP
+
+
+def leg_mesh_vertices(params: MEPaMParams, facets: int, leg=None, half_turn: bool = False) -> np.ndarray:
     """(2N, 3) vertices of the cylindrical link in its frame: an N-gon prism of axis +y
     from 0 to ``link_length_m`` (the compiler takes the convex hull); ``leg`` (a
-    LegGeometry) overrides the radius and length."""
-    a = 2.0 * math.pi * np.arange(facets) / facets
+    LegGeometry) overrides the radius and length. ``half_turn``: turned by half a facet about
+    the axis, so that (N a multiple of 4) its x and z extents are ``R_v cos(pi/N) < R``: the link
+    copies then never widen the model's bounding box (``stat.extent``, which sets the renderer's
+    near plane), and every render of the links stays as it is without them."""
+    a = 2.0 * math.pi * (np.arange(facets) + (0.5 if half_turn else 0.0)) / facets
     rv = leg_mesh_radius(params if leg is None else leg, facets)
     ring = np.column_stack([rv * np.cos(a), np.zeros(facets), rv * np.sin(a)])
     top = ring + np.array([0.0, params.link_length_m if leg is None else leg.link_length_m, 0.0])

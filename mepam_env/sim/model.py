@@ -96,11 +96,11 @@ from ..params import DEFAULT_PARAMS, MEPaMParams
 from ..vision.camera import PinholeCamera
 from .cameras import add_leg_camera, add_overview_camera, mujoco_camera_rotation
 from .hand import DEFAULT_HAND, HandParams
-from .leg_geometry import (LEGS, facet_sagitta_px, leg_mesh_radius, leg_mesh_vertices, leg_rotation, mat2quat,
-                           pivot_point, ujoint_offset)
-from .options import (ARM_RGBA, BASE_RGBA, DEFAULT_OPTIONS, FLOOR_RGBA, HAND_GEOM_GROUP, HAND_RGBA, INTEGRATORS,
-                      LEG_CAMERA_SCENES, LEG_GEOM_GROUP, LEG_RGBA, PLATFORM_RGBA, PULLEY_RGBA, SITE_GROUP, SLEEVE_RGBA,
-                      UJOINT_RGBA, SimOptions)
+from .leg_geometry import (LEGS, facet_sagitta_px, leg_mesh_group, leg_mesh_radius, leg_mesh_vertices, leg_rotation,
+                           mat2quat, pivot_point, ujoint_offset)
+from .options import (ARM_RGBA, BASE_RGBA, COARSE_LEG_GEOM_GROUP, DEFAULT_OPTIONS, FLOOR_RGBA, HAND_GEOM_GROUP,
+                      HAND_RGBA, INTEGRATORS, LEG_CAMERA_SCENES, LEG_GEOM_GROUP, LEG_RGBA, OBS_GEOM_GROUP, PLATFORM_RGBA,
+                      PULLEY_RGBA, SITE_GROUP, SLEEVE_RGBA, UJOINT_RGBA, SimOptions, leg_mesh_levels)
 from .spec_parts import QUAT_Y_TO_Z, box_inertia, geom, hinge, poly, set_inertial
 
 DEFAULT_CAMERA = PinholeCamera()
@@ -151,10 +151,11 @@ def build_spec(
     wb.lights[-1].castshadow = False
     wb.lights[-1].type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
 
-    for i in LEGS:  # one mesh per leg, also nominal: sim.device.apply_device redraws each leg's radius and length
-        leg_mesh = s.add_mesh(name=f"leg{i}_cylinder")
-        leg_mesh.uservert = leg_mesh_vertices(p, o.leg_facets, None if geometry is None else geometry.legs[i - 1]
-                                              ).reshape(-1)
+    for i in LEGS:  # one mesh per leg and level of detail, also nominal: sim.device.apply_device redraws each leg
+        leg = None if geometry is None else geometry.legs[i - 1]
+        for suffix, facets, _ in leg_mesh_levels(o):
+            leg_mesh = s.add_mesh(name=f"leg{i}_cylinder{suffix}")
+            leg_mesh.uservert = leg_mesh_vertices(p, facets, leg, half_turn=bool(suffix)).reshape(-1)
     kin = p if geometry is None else geometry
     platform = None
     for i in LEGS:
@@ -298,10 +299,11 @@ def _add_leg(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions, i: int, geometry: 
     set_inertial(link, p.link_mass_kg, (0, 0.5 * L, 0),
                   [p.link_mass_kg * (3 * (ro**2 + ri**2) + L**2) / 12.0, 0.5 * p.link_mass_kg * (ro**2 + ri**2),
                    p.link_mass_kg * (3 * (ro**2 + ri**2) + L**2) / 12.0])
-    g = link.add_geom(name=f"leg{i}_cylinder", type=mujoco.mjtGeom.mjGEOM_MESH,
-                      meshname=f"leg{i}_cylinder")
-    g.material, g.contype, g.conaffinity, g.mass = "leg", 0, 0, 0.0
-    g.group = LEG_GEOM_GROUP
+    for suffix, _, group in leg_mesh_levels(o):
+        g = link.add_geom(name=f"leg{i}_cylinder{suffix}", type=mujoco.mjtGeom.mjGEOM_MESH,
+                          meshname=f"leg{i}_cylinder{suffix}")
+        g.material, g.contype, g.conaffinity, g.mass = "leg", 0, 0, 0.0
+        g.group = group
     s.add_tendon(name=f"leg{i}_belt")
     ten = s.tendons[-1]
     for jn, c in ((f"leg{i}_arm_b", 1.0), (f"leg{i}_arm_a", 1.0), (f"leg{i}_sun", -1.0)):
@@ -423,7 +425,8 @@ def _add_hand(s: mujoco.MjSpec, p: MEPaMParams, h: HandParams, o: SimOptions, pl
 
 __all__ = [  # the builder, and the names its modules held before the split (re-exported)
     "build_spec", "build_model", "DEFAULT_CAMERA", "LEGS", "SimOptions", "DEFAULT_OPTIONS", "INTEGRATORS",
-    "LEG_CAMERA_SCENES", "HAND_GEOM_GROUP", "SITE_GROUP", "LEG_GEOM_GROUP", "LEG_RGBA", "ARM_RGBA", "PULLEY_RGBA",
+    "LEG_CAMERA_SCENES", "HAND_GEOM_GROUP", "SITE_GROUP", "LEG_GEOM_GROUP", "COARSE_LEG_GEOM_GROUP", "OBS_GEOM_GROUP",
+    "leg_mesh_group", "leg_mesh_levels", "LEG_RGBA", "ARM_RGBA", "PULLEY_RGBA",
     "SLEEVE_RGBA", "UJOINT_RGBA", "PLATFORM_RGBA", "BASE_RGBA", "HAND_RGBA", "FLOOR_RGBA", "mat2quat", "leg_rotation",
     "pivot_point", "ujoint_offset", "facet_sagitta_px", "leg_mesh_radius", "leg_mesh_vertices",
     "mujoco_camera_rotation", "add_leg_camera",

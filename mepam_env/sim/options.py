@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import mujoco
 
+from .. import validation as _v
+
 # ---- colours (rgba) -------------------------------------------------------------
 LEG_RGBA = (1.0, 1.0, 1.0, 1.0)
 ARM_RGBA = (0.10, 0.16, 0.42, 1.0)
@@ -24,7 +26,18 @@ SITE_GROUP = 4
 """Site group of every site (never drawn)."""
 LEG_GEOM_GROUP = 2
 """Geom group of the three cylindrical links (``leg{i}_cylinder``): the only geoms the leg camera
-draws with ``SimOptions.leg_camera_scene="legs"``."""
+draws with ``SimOptions.leg_camera_scene="legs"`` at sizes where their coarse copies
+(:data:`COARSE_LEG_GEOM_GROUP`) are not accurate enough (:func:`~mepam_env.sim.leg_geometry.leg_mesh_group`;
+always with ``SimOptions(leg_facet_tol_px=0)``)."""
+COARSE_LEG_GEOM_GROUP = 4
+"""Geom group of the links' copies with ``SimOptions.leg_facets_coarse`` facets
+(``leg{i}_cylinder_coarse``): drawn instead of the links by leg-camera renders small enough
+for their facet error to stay below ``SimOptions.leg_facet_tol_px``.
+(Site groups are separate: every site is in site group :data:`SITE_GROUP`.)"""
+OBS_GEOM_GROUP = 5
+"""Geom group of the coarse copies of the three links (``leg{i}_cylinder_obs``,
+``SimOptions.obs_leg_facets`` facets): the only geoms drawn for the agent's image observations
+(:meth:`~mepam_env.sim.MEPaMSim.render_observation`); hidden from every other render."""
 LEG_CAMERA_SCENES = ("legs", "all")
 
 
@@ -46,6 +59,18 @@ class SimOptions:
         ujoint_mass_kg, ujoint_radius_m: each universal-joint piece (cross, end), as a sphere.
         leg_facets: facets of the cylindrical links, drawn as an N-gon prism mesh
             (:func:`leg_mesh_vertices`, bound :func:`facet_sagitta_px`).
+        leg_facets_coarse: facets of the links' coarse copies (:data:`COARSE_LEG_GEOM_GROUP`),
+            drawn by the leg camera when their edge error :func:`facet_sagitta_px` at 0.1 m is
+            at most ``leg_facet_tol_px`` at the render's size (128 facets: 0.0047 px at
+            640 x 480, 0.015 px at 2048 x 1536, where the links are drawn). llvmpipe's cost is
+            mostly the links' thin side triangles: 4 times fewer make a 640 x 480 frame ~2.5x
+            cheaper.
+        leg_facet_tol_px: largest facet edge error (px, at 0.1 m) of the coarse copies for the leg
+            camera to draw them.
+        obs_leg_facets: facets of the links' coarse copies drawn (instead of the links) in the
+            agent's image observations (:data:`OBS_GEOM_GROUP`): a small frame needs no
+            thousandth-of-a-pixel silhouette, and llvmpipe's cost is mostly the links'
+            triangles (32 facets: 0.2 % of the radius, far below a pixel at 96 x 72).
         cylinder_slices: facets of every other (cosmetic) primitive (``visual.quality.numslices``).
         offsamples: multisamples of offscreen rendering (anti-aliasing) of every camera but the
             leg camera (``overview``, videos).
@@ -75,6 +100,9 @@ class SimOptions:
     ujoint_mass_kg: float = 0.005
     ujoint_radius_m: float = 0.008
     leg_facets: int = 512
+    leg_facets_coarse: int = 128
+    leg_facet_tol_px: float = 0.005
+    obs_leg_facets: int = 32
     cylinder_slices: int = 48
     offsamples: int = 4
     leg_camera_offsamples: int = 0
@@ -89,8 +117,12 @@ class SimOptions:
             raise ValueError(f"SimOptions.integrator must be one of {sorted(INTEGRATORS)}, got {self.integrator!r}")
         if not 3 <= int(self.cylinder_slices) <= 1024:
             raise ValueError(f"SimOptions.cylinder_slices must be in [3, 1024], got {self.cylinder_slices!r}")
-        if not 8 <= int(self.leg_facets) <= 8192:
-            raise ValueError(f"SimOptions.leg_facets must be in [8, 8192], got {self.leg_facets!r}")
+        if not (_v.is_number(self.leg_facet_tol_px) and self.leg_facet_tol_px >= 0.0):
+            raise ValueError(f"SimOptions.leg_facet_tol_px must be >= 0 px, got {self.leg_facet_tol_px!r}")
+        for name in ("leg_facets", "leg_facets_coarse", "obs_leg_facets"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or int(v) != v or not 8 <= v <= 8192:
+                raise ValueError(f"SimOptions.{name} must be an integer in [8, 8192], got {v!r}")
         for name in ("pulley_mass_kg", "pulley_radius_m", "ujoint_mass_kg", "ujoint_radius_m", "sleeve_length_m"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"SimOptions.{name} must be > 0, got {getattr(self, name)!r}")
@@ -127,3 +159,10 @@ INTEGRATORS = {
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
 DEFAULT_OPTIONS = SimOptions()
+
+
+def leg_mesh_levels(options: SimOptions) -> tuple[tuple[str, int, int], ...]:
+    """The links' meshes as (name suffix, facets, geom group): the links themselves and their coarse
+    and observation copies (``leg{i}_cylinder{suffix}``)."""
+    return (("", options.leg_facets, LEG_GEOM_GROUP), ("_coarse", options.leg_facets_coarse, COARSE_LEG_GEOM_GROUP),
+            ("_obs", options.obs_leg_facets, OBS_GEOM_GROUP))
