@@ -15,6 +15,8 @@
 #   ~1.5 N (README, passivity table), so the error left to correct is ~3x smaller; a 1 N scale halves
 #   gSDE's exploration noise in newtons (log_std_init -3 -> ~0.05 N) and bounds what a wrong action can
 #   cost on an unseen profile.
+# Result (docs/learned_residual.md): 3 seeds stopped at ~76k steps (shared machine), held-out force RMSE
+# / tdpc+handwritten 1.04 +- 0.03 pooled (missed the 0.9x target), / tdpc 0.91 +- 0.02; moment 1.11x.
 name: ppo_residual_tdpc
 algo: PPO
 total_timesteps: 300000
