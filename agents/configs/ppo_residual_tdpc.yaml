@@ -1,9 +1,10 @@
 # PPO residual on top of the time-domain passivity controller (issue 10, the learned-residual target).
 # Base controller: HAND_WRITTEN_CONTROLLERS["tdpc"] = the paper's open-loop F_d = Z_env(X_hat) through
 # J(X_hat)^T with passivity_control="tdpc" (Hannaford-Ryu observer + variable damping at the motors,
-# docs/passivity_control.md), vision pose source with the paper's noise. Chosen by measurement on the
-# held-out profiles (docs/learned_residual.md, step 1): it had the lowest pooled force RMSE of the
-# candidates a residual can sit on through env kwargs alone.
+# docs/passivity_control.md), vision pose source with the paper's noise. tdpc is what the held-out
+# measurement (docs/learned_residual.md, step 1) says matters most (pooled force RMSE 0.77 -> 0.50 N, energy
+# created 9 mJ -> 0); the runs had to start before that table was complete, and it then ranked
+# vision_predicted + tdpc (0.41 N) and tdpc + the damping residual (0.46 N) ahead of this base.
 # Everything else is the shipped ppo_residual_plucker config (its comments say why each choice made PPO
 # learn: gSDE exploration, the whole training mix, residual_moment_nm 0.02, residual_gate contact,
 # 300k steps with a linearly decaying learning rate); changed here:
