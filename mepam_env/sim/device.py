@@ -22,8 +22,9 @@ device, editing and resetting take ~12 ms, and the env's reset goes from 8.3 to 
 * the link meshes (``_apply_leg_mesh``: each leg's radius and link length in ``mesh_vert``, its
   ``geom_pos``/``geom_size``/``geom_aabb``/``geom_rbound``); a renderer uploads the meshes to its GL
   context when it is created, so when a mesh changed the simulation's renderers are closed
-  (``sim.close``) and the next frame makes new ones (0.19 s CPU at 640 x 480, 0.23 s at 2048 x 1536,
-  against 4 / 44 ms for a frame; ``scripts/device_render_cost.py``);
+  (``sim.close``) and the next frame makes new ones (a frame with a new renderer: 0.14-0.19 s CPU at
+  640 x 480, 0.23 s at 2048 x 1536; 0.7 % of a 1 s ``vision_image`` episode per new device,
+  ``scripts/device_render_cost.py``);
 
 then ``mj_setConst``. Not edited: the platform plate mesh (cosmetic). The tests compare the result
 with a model compiled for the device, and the rendered leg radius with the true one.
