@@ -37,18 +37,20 @@ def device():
     return replace(nom, geometry=nom.geometry.with_legs(legs))
 
 
-def _mesh(model, i):
-    mid = model.mesh(f"leg{i}_cylinder").id
+def _mesh(model, i, suffix=""):
+    mid = model.mesh(f"leg{i}_cylinder{suffix}").id
     a, n = model.mesh_vertadr[mid], model.mesh_vertnum[mid]
-    g = model.geom(f"leg{i}_cylinder")
+    g = model.geom(f"leg{i}_cylinder{suffix}")
     return model.mesh_vert[a:a + n].astype(np.float64), g.pos.copy(), g.size.copy(), \
         model.geom_aabb[g.id].copy(), float(model.geom_rbound[g.id])
 
 
 def _assert_same_meshes(m1, m2):
+    """Every level of detail of every link (the link, its coarse and its observation copy) as compiled."""
     for i in (1, 2, 3):
-        for a, b in zip(_mesh(m1, i), _mesh(m2, i)):
-            assert np.abs(np.asarray(a) - np.asarray(b)).max() < 1e-7
+        for suffix in ("", "_coarse", "_obs"):
+            for a, b in zip(_mesh(m1, i, suffix), _mesh(m2, i, suffix)):
+                assert np.abs(np.asarray(a) - np.asarray(b)).max() < 1e-7, (i, suffix)
 
 
 def _apparent_radii_m(sim, device, pose) -> np.ndarray:

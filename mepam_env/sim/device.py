@@ -39,8 +39,8 @@ import numpy as np
 
 from ..device.errors import TrueDevice
 from ..geometry import DeviceGeometry
-from .model import (LEGS, leg_mesh_vertices, leg_rotation, mat2quat, mujoco_camera_rotation, pivot_point,
-                    ujoint_offset)
+from .model import (LEGS, leg_mesh_levels, leg_mesh_vertices, leg_rotation, mat2quat, mujoco_camera_rotation,
+                    pivot_point, ujoint_offset)
 from .play import clearance_play
 
 
@@ -99,7 +99,8 @@ def apply_device(sim, device: TrueDevice | None, nominal_camera=None) -> None:
         m.joint(f"leg{i}_u2").axis[:] = off.T @ np.array([0.0, 0.0, 1.0])
         for jn in (f"leg{i}_arm_a", f"leg{i}_sun"):
             m.dof_frictionloss[int(m.jnt_dofadr[m.joint(jn).id])] = friction
-    redrawn = [_apply_leg_mesh(m, p, o.leg_facets, i, geom.legs[i - 1]) for i in LEGS]
+    redrawn = [_apply_leg_mesh(m, p, facets, i, geom.legs[i - 1], suffix)
+               for i in LEGS for suffix, facets, _ in leg_mesh_levels(o)]
     if any(redrawn):  # a renderer's GPU copy of the meshes is made when it is created: new renderers
         sim.close()
     verts = geom.platform_vertices_local()
@@ -136,23 +137,26 @@ MESH_POS_TOL_M = 1e-7
 this of the one asked for, with the same float32 vertices, is the same drawing."""
 
 
-def _apply_leg_mesh(m: mujoco.MjModel, p, facets: int, i: int, leg) -> bool:
-    """Redraw leg i's link mesh with ``leg``'s radius and length (``model.leg_mesh_vertices``) in place:
+def _apply_leg_mesh(m: mujoco.MjModel, p, facets: int, i: int, leg, suffix: str = "") -> bool:
+    """Redraw leg i's link mesh ``leg{i}_cylinder{suffix}`` (the link, or its coarse / observation copy
+    of ``model.leg_mesh_levels``, turned by half a facet) with ``leg``'s radius and length
+    (``model.leg_mesh_vertices``) in place:
     ``mesh_vert`` in the compiled mesh frame (the builder's frame: centred at (0, L/2, 0) of the link,
     principal axes ``geom_quat``), ``geom_pos``/``mesh_pos`` at the new centre, ``geom_size``,
     ``geom_aabb``, ``geom_rbound``. The faces are kept: the new vertices are an affine image of the old
     ones (radius and length scaled about the axis), so the convex hull's faces are the same and its
     normals too (the sides stay parallel to the axis); the collision BVH is not rebuilt (the link has
     no contacts). Returns False when the mesh already draws this leg (same float32 vertices)."""
-    mid = m.mesh(f"leg{i}_cylinder").id
-    g = m.geom(f"leg{i}_cylinder")
+    name = f"leg{i}_cylinder{suffix}"
+    mid = m.mesh(name).id
+    g = m.geom(name)
     adr, n = int(m.mesh_vertadr[mid]), int(m.mesh_vertnum[mid])
     rot = np.empty(9)
     mujoco.mju_quat2Mat(rot, g.quat)
     centre = np.array([0.0, 0.5 * leg.link_length_m, 0.0])
-    v = ((leg_mesh_vertices(p, facets, leg) - centre) @ rot.reshape(3, 3)).astype(np.float32)
+    v = ((leg_mesh_vertices(p, facets, leg, half_turn=bool(suffix)) - centre) @ rot.reshape(3, 3)).astype(np.float32)
     if v.shape[0] != n:
-        raise ValueError(f"leg{i}_cylinder has {n} vertices, SimOptions.leg_facets gives {v.shape[0]}")
+        raise ValueError(f"{name} has {n} vertices, SimOptions gives {v.shape[0]} facets x 2")
     if np.array_equal(m.mesh_vert[adr:adr + n], v) and np.abs(g.pos - centre).max() <= MESH_POS_TOL_M:
         return False
     m.mesh_vert[adr:adr + n] = v
