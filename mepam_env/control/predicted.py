@@ -50,8 +50,8 @@ import numpy as np
 from .. import validation as _v
 from ..kinematics import _kernels as KK
 from ..pose import Pose
-from ..vision._cylinder_kernels import axes_plucker
 from ..vision.so3 import exp_rotation, log_rotation
+from .source_base import PoseSource
 
 PREDICTED_SOURCES = ("vision_predicted", "vision_image_predicted", "vision_complementary",
                      "vision_image_complementary")
@@ -108,24 +108,17 @@ def bias_gain(drift_m_s: float, measurement_std_m: float, period_s: float) -> fl
     return min(1.0, 0.5 * (-lam * lam + math.sqrt(lam ** 4 + 4.0 * lam * lam)))
 
 
-class _WrappedSource:
+class _WrappedSource(PoseSource):
     """The PoseSource interface (vertices, rotation, plucker, lines, ok, age_s, failing_s, pose)
     over an inner camera source; subclasses implement ``_after_inner``."""
 
     name = "wrapped"
 
     def __init__(self, inner, name: str) -> None:
+        super().__init__(inner.params, inner.camera)
         self.inner = inner
         self.name = name
-        self.params, self.camera = inner.params, inner.camera
-        self._g = self.params.geometry_vector()
         self._local = self.params.platform_vertices_local()
-        self.vertices = np.zeros((3, 3))
-        self.rotation = np.eye(3)
-        self.plucker = np.zeros((3, 7))
-        self.lines = np.zeros((3, 2, 3))
-        self.ok, self.age_s, self.failing_s = True, 0.0, 0.0
-        self._fail_since: float | None = None
 
     @property
     def latency_s(self) -> float:
@@ -135,28 +128,14 @@ class _WrappedSource:
     def rate_hz(self) -> float:
         return self.inner.rate_hz
 
-    def _hold(self, position, rotation) -> None:
-        self.rotation[:] = rotation
-        self.vertices[:] = position + self._local @ rotation.T
-        axes_plucker(self.vertices[0], self.rotation, self._g, self.camera.camera_to_f0, self.camera.position_m,
-                     self.plucker)
-
-    def _status(self, ok: bool, t_s: float) -> None:
-        self.ok = ok
-        if ok:
-            self._fail_since, self.failing_s = None, 0.0
-        else:
-            if self._fail_since is None:
-                self._fail_since = t_s
-            self.failing_s = t_s - self._fail_since
-
-    def pose(self) -> Pose:
-        return Pose.unchecked(self.vertices[0].copy(), self.rotation.copy())
+    def _hold_at(self, position, rotation) -> None:
+        """Hold the pose of B_1 at ``position`` with ``rotation`` (vertices and Plücker lines from them)."""
+        self._hold(position + self._local @ rotation.T, rotation)
 
     def reset(self, truth: Pose, q, t_s: float, rng: np.random.Generator, sim=None) -> None:
         self.inner.reset(truth, q, t_s, rng, sim)
         self.rng = rng
-        self._hold(truth.position, truth.rotation)
+        self._hold_at(truth.position, truth.rotation)
         self.ok, self.age_s, self.failing_s, self._fail_since = True, 0.0, 0.0, None
         self._last_frame = self.inner.frame_time_s
 
@@ -214,7 +193,7 @@ class PredictedPose(_WrappedSource):
                 self.angular_velocity += (br / h) * e_r
                 self._tf = tc
         tau = t_s - self._tf + self._lead
-        self._hold(self._p + self.velocity * tau, exp_rotation(self.angular_velocity * tau) @ self._r)
+        self._hold_at(self._p + self.velocity * tau, exp_rotation(self.angular_velocity * tau) @ self._r)
         self._status(inner.ok, t_s)
 
 
@@ -275,7 +254,7 @@ class ComplementaryPose(_WrappedSource):
                 e_r = log_rotation(inner.rotation @ r_c.T @ self.bias_rotation.T)
                 self.bias_rotation = exp_rotation(g * e_r) @ self.bias_rotation
         if ok:
-            self._hold(self._b[0] + self.bias_position_m, self.bias_rotation @ self._rot)
+            self._hold_at(self._b[0] + self.bias_position_m, self.bias_rotation @ self._rot)
         self._status(ok, t_s)
 
 
