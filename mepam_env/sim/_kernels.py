@@ -1,5 +1,14 @@
 """Compiled per-step kernels of the simulation: the user's arm on the hand, and the named
-state queries of :class:`~mepam_env.sim.physics.Physics` (centroid twist, felt wrench)."""
+state queries of :class:`~mepam_env.sim.physics.Physics` (centroid twist, felt wrench).
+
+Velocities come from ``MjData.cvel`` through :func:`object_velocity`, MuJoCo's own
+``mj_objectVelocity`` (``flg_local=0``) repeated operation by operation, so no per-step call
+goes back to Python for them (``tests/test_sim_kernels.py`` checks it bit for bit).
+
+Hand state (``HAND_*``): one float64 array of :class:`~mepam_env.sim.MEPaMSim` holds what the
+hand-force kernel reads besides ``MjData`` (user wrench, anchor twist, the arm's gains, a
+scratch velocity), so that kernel takes one array instead of six.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +17,13 @@ import math
 from numba import njit
 
 from .._rotation import rotation_angle
+
+HAND_USER, HAND_ANCHOR_VEL, HAND_GAINS, HAND_VEL = 0, 6, 12, 17
+"""Offsets in the hand state: user wrench (6: N at the hand centre, N m; F0), anchor twist (6:
+omega rad/s, v m/s), the gains ``(weight_n, k, c, kr, cr)`` (5), the hand's velocity (6, scratch)."""
+HAND_STATE_SIZE = 23
+HAND_BODY, HAND_ROOT, HAND_MOCAP = 0, 1, 2
+"""Entries of the hand-force kernel's int64 ids: hand body, its tree's root body, anchor mocap index."""
 
 WORKSPACE = 1
 """``step_state`` flag: the centroid is outside the workspace sphere."""
@@ -49,6 +65,39 @@ def hand_wrench(user, weight_n, k, c, kr, cr, anchor_pos, hand_pos, anchor_quat,
 
 
 @njit(cache=True)
+def object_velocity(cvel, subtree_com, pos, body, root, out):
+    """out (6,) = (omega, v at ``pos``) of body ``body``, F0: MuJoCo's ``mj_objectVelocity`` with
+    ``flg_local=0``, i.e. ``mju_transformSpatial(out, cvel[body], 0, pos, subtree_com[root], NULL)``
+    (``cvel`` is the spatial velocity about the subtree centre of mass of the body's root ``root``)
+    in the same operations: ``v = v_com - (pos - com) x omega``."""
+    d0 = pos[0] - subtree_com[root, 0]
+    d1 = pos[1] - subtree_com[root, 1]
+    d2 = pos[2] - subtree_com[root, 2]
+    w0, w1, w2 = cvel[body, 0], cvel[body, 1], cvel[body, 2]
+    c0 = d1 * w2 - d2 * w1
+    c1 = d2 * w0 - d0 * w2
+    c2 = d0 * w1 - d1 * w0
+    out[0], out[1], out[2] = w0, w1, w2
+    out[3] = cvel[body, 3] - c0
+    out[4] = cvel[body, 4] - c1
+    out[5] = cvel[body, 5] - c2
+
+
+@njit(cache=True)
+def hand_forces(state, ids, uses_arm, cvel, subtree_com, xipos, xpos, xquat, mocap_pos, mocap_quat, xfrc):
+    """xfrc_applied of the hand = :func:`hand_wrench` of the hand state ``state`` (``HAND_*``), its
+    velocity (``mjOBJ_BODY``: at the centre of mass ``xipos``) read from ``cvel`` when ``uses_arm``."""
+    b, mc = ids[HAND_BODY], ids[HAND_MOCAP]
+    vel = state[HAND_VEL:HAND_VEL + 6]
+    if uses_arm:
+        object_velocity(cvel, subtree_com, xipos[b], b, ids[HAND_ROOT], vel)
+    g = HAND_GAINS
+    hand_wrench(state[HAND_USER:HAND_USER + 6], state[g], state[g + 1], state[g + 2], state[g + 3], state[g + 4],
+                mocap_pos[mc], xpos[b], mocap_quat[mc], xquat[b], vel, state[HAND_ANCHOR_VEL:HAND_ANCHOR_VEL + 6],
+                xfrc[b])
+
+
+@njit(cache=True)
 def centroid_twist(xpos, xmat, c_local, vel6, centroid_out, twist_out):
     """Centroid ``xpos + xmat c_local`` (m) and its twist (v_c, omega) in F0.
 
@@ -76,11 +125,14 @@ def felt_wrench(site_mat, f_site, t_site, out):
 @njit(cache=True)
 def step_state(xpos, xmat, c_local, vel6, site_mat, f_site, t_site, home_c, radius2, cos_tilt,
                b_hat, rot_hat, twist_out, felt_out, centroid_out, body_xpos, site_xpos, leg_ends, vertex_sites,
-               loop_bound2):
+               loop_bound2, cvel, subtree_com, ids):
     """One call per control step: true centroid and twist, felt wrench, termination flags
     (``WORKSPACE | TILT | LOOP_OPENED``) and the estimation errors (m, rad) of ``(b_hat[0], rot_hat)``.
 
-    ``body_xpos[leg_ends[i]]`` is leg i's own B_i and ``site_xpos[vertex_sites[i]]`` the platform's."""
+    ``body_xpos[leg_ends[i]]`` is leg i's own B_i and ``site_xpos[vertex_sites[i]]`` the platform's;
+    ``vel6`` (scratch) gets the platform's (omega, v at B_1) from ``cvel`` (``ids``: platform body,
+    its root; ``mjOBJ_XBODY``)."""
+    object_velocity(cvel, subtree_com, xpos, ids[0], ids[1], vel6)
     centroid_twist(xpos, xmat, c_local, vel6, centroid_out, twist_out)
     felt_wrench(site_mat, f_site, t_site, felt_out)
     flags = 0
@@ -132,3 +184,12 @@ def port_sample(site_mat, f_site, t_site, site_vel6, out):
         out[3 + k] = -(site_mat[k, 0] * t_site[0] + site_mat[k, 1] * t_site[1] + site_mat[k, 2] * t_site[2])
         out[6 + k] = site_vel6[3 + k]
         out[9 + k] = site_vel6[k]
+
+
+@njit(cache=True)
+def site_port_sample(cvel, subtree_com, site_xpos, ids, site_mat, f_site, t_site, site_vel6, out):
+    """:func:`port_sample` with the site's velocity (``mjOBJ_SITE``) read from ``cvel`` into
+    ``site_vel6`` (scratch); ``ids``: site, its body, the body's root."""
+    s, b = ids[0], ids[1]
+    object_velocity(cvel, subtree_com, site_xpos[s], b, ids[2], site_vel6)
+    port_sample(site_mat, f_site, t_site, site_vel6, out)

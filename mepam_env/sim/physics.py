@@ -33,6 +33,7 @@ equality constraints hold the legs' ends on the platform's vertices to 1e-8 m al
 the solver no longer holds the device together (measured: a 1.4 kN push opens it within 16 ms,
 14 kN within 2 ms; or diverging physics); nothing downstream (the felt wrench, the estimators)
 is meaningful then."""
+_LOOP_BOUND2 = LOOP_CLOSURE_BOUND_M ** 2
 
 
 class Physics:
@@ -62,6 +63,10 @@ class Physics:
         self._site_mat = d.site_xmat[site].reshape(3, 3)
         self._site_pos = d.site_xpos[site]
         self._site_id, self._site_vel = site, np.zeros(6)
+        self._cvel, self._subtree_com = d.cvel, d.subtree_com  # velocities: sim._kernels.object_velocity
+        self._platform_ids = np.array([self.platform_id, int(m.body_rootid[self.platform_id])], np.int64)
+        site_body = int(m.site_bodyid[site])
+        self._site_ids = np.array([site, site_body, int(m.body_rootid[site_body])], np.int64)
         self._f, self._t = d.sensordata[fa:fa + 3], d.sensordata[ta:ta + 3]
         self._q = d.actuator_length[sel] if contiguous else None
         self._qd = d.actuator_velocity[sel] if contiguous else None
@@ -80,8 +85,9 @@ class Physics:
 
     def _object_velocity(self) -> np.ndarray:
         """(omega, v of the body frame's origin B_1), F0: ``mjOBJ_XBODY`` (``mjOBJ_BODY`` would give
-        the velocity at the centre of mass, which is the centroid, not B_1)."""
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_XBODY, self.platform_id, self._vel, 0)
+        the velocity at the centre of mass, which is the centroid, not B_1), from ``cvel``."""
+        ids = self._platform_ids
+        _k.object_velocity(self._cvel, self._subtree_com, self._xpos, ids[0], ids[1], self._vel)
         return self._vel
 
     def centroid_twist(self, out: np.ndarray | None = None) -> np.ndarray:
@@ -105,7 +111,8 @@ class Physics:
         hand. Read after a physics step it belongs to the state at the start of that step (MuJoCo
         computes the sensors before integrating), like :meth:`felt_wrench` and the pose."""
         v = self._site_vel  # (omega, v) of the handle site at the site, F0 (mjOBJ_SITE: no lever arm left)
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site_id, v, 0)
+        ids = self._site_ids
+        _k.object_velocity(self._cvel, self._subtree_com, self._site_pos, ids[1], ids[2], v)
         return _k.port_power(self._site_pos, v, self._site_pos, self._site_mat, self._f, self._t)
 
     def user_port_sample(self, out: np.ndarray) -> np.ndarray:
@@ -113,9 +120,8 @@ class Physics:
         m_felt)`` (N, N m, F0), then the site's twist ``(v, omega)`` (m/s, rad/s, F0): one sample of
         the user port (:mod:`mepam_env.env.port_energy` integrates ``W_j . t_{j+1}``). Same instant
         as :meth:`felt_wrench` (the state at the start of the last physics step)."""
-        v = self._site_vel
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site_id, v, 0)
-        _k.port_sample(self._site_mat, self._f, self._t, v, out)
+        _k.site_port_sample(self._cvel, self._subtree_com, self.data.site_xpos, self._site_ids, self._site_mat, self._f,
+                            self._t, self._site_vel, out)
         return out
 
     def step_state(self, b_hat: np.ndarray, rot_hat: np.ndarray, home_centroid: np.ndarray, radius_m: float,
@@ -125,10 +131,10 @@ class Physics:
         :data:`LOOP_CLOSURE_BOUND_M`) and the estimation errors (m, rad) of the estimate
         ``(b_hat[0], rot_hat)``."""
         d = self.data
-        return _k.step_state(self._xpos, self._xmat, self.centroid_local, self._object_velocity(), self._site_mat,
+        return _k.step_state(self._xpos, self._xmat, self.centroid_local, self._vel, self._site_mat,
                              self._f, self._t, home_centroid, radius_m * radius_m, cos_tilt, b_hat, rot_hat,
                              twist_out, felt_out, centroid_out, d.xpos, d.site_xpos, self._sleeve,
-                             self._vertex_sites, LOOP_CLOSURE_BOUND_M ** 2)
+                             self._vertex_sites, _LOOP_BOUND2, self._cvel, self._subtree_com, self._platform_ids)
 
     # ---- actuators -----------------------------------------------------------------
     def actuator_state(self) -> tuple[np.ndarray, np.ndarray]:

@@ -59,6 +59,7 @@ class MEPaMSim:
         device=None,
     ) -> None:
         self.params = params or DEFAULT_PARAMS
+        self._hand_state = np.zeros(_kernels.HAND_STATE_SIZE)  # user wrench, anchor twist, arm gains (sim._kernels)
         self.device = device
         self.kinematics = self.params if device is None else device.geometry
         """The true kinematic geometry of the simulated device (MEPaMParams or DeviceGeometry)."""
@@ -88,9 +89,12 @@ class MEPaMSim:
         hand_dofs = [int(m.jnt_dofadr[m.joint(n).id]) for n in ("hand_x", "hand_y", "hand_z")]
         hand_dofs += [int(m.jnt_dofadr[m.joint("hand_ball").id]) + k for k in range(3)]
         self._device_dofs = np.setdiff1d(np.arange(m.nv), hand_dofs)  # rows of static_torques
-        self._user_wrench = np.zeros(6)
-        self._anchor_vel = np.zeros(6)
+        hs, K = self._hand_state, _kernels
+        self._user_wrench = hs[K.HAND_USER:K.HAND_USER + 6]  # views: the hand-force kernel reads the one array
+        self._anchor_vel = hs[K.HAND_ANCHOR_VEL:K.HAND_ANCHOR_VEL + 6]
+        self._hand_ids = np.array([self._hand_body, int(m.body_rootid[self._hand_body]), self._anchor_mocap], np.int64)
         d = self.data
+        self._hand_arrays = (d.cvel, d.subtree_com, d.xipos, d.xpos, d.xquat, d.mocap_pos, d.mocap_quat, d.xfrc_applied)
         ids = ph.actuator_ids
         contiguous = np.array_equal(ids, np.arange(ids[0], ids[0] + 6))
         self._ctrl = d.ctrl[int(ids[0]):int(ids[0]) + 6] if contiguous else np.zeros(6)
@@ -277,9 +281,10 @@ class MEPaMSim:
         if self._ctrl_scatter is not None:
             self.data.ctrl[self._ctrl_scatter] = self._ctrl
         m, d, play = self.model, self.data, self.device_play
+        hs, ids, arm, (cv, sc, xi, xp, xq, mp, mq, xf) = self._hand_state, self._hand_ids, self._uses_arm, self._hand_arrays
         for _ in range(n):
             mujoco.mj_step1(m, d)
-            self._update_hand_forces()
+            _kernels.hand_forces(hs, ids, arm, cv, sc, xi, xp, xq, mp, mq, xf)  # = _update_hand_forces
             mujoco.mj_step2(m, d)
             if play is not None:
                 play.update()
@@ -332,9 +337,10 @@ class MEPaMSim:
         self._hand = h
         self._uses_arm = h.uses_arm
         self._weight_n = h.hand_mass_kg * self.params.gravity_m_s2 if h.support_weight else 0.0
-        self._arm = (h.arm_stiffness_n_per_m, h.arm_damping_ns_per_m,
-                     h.arm_rot_stiffness_nm_per_rad, h.arm_rot_damping_nms_per_rad)
-        self._vel6 = np.zeros(6)
+        g = _kernels.HAND_GAINS
+        self._hand_state[g:g + 5] = (self._weight_n, h.arm_stiffness_n_per_m, h.arm_damping_ns_per_m,
+                                     h.arm_rot_stiffness_nm_per_rad, h.arm_rot_damping_nms_per_rad)
+        self._hand_state[_kernels.HAND_VEL:_kernels.HAND_VEL + 6] = 0.0
 
     def _update_hand_forces(self) -> None:
         """xfrc_applied of the hand = user wrench + weight support + arm spring-damper.
@@ -342,12 +348,8 @@ class MEPaMSim:
         The arm spring-damper is explicit: :meth:`step` evaluates it between
         ``mj_step1`` (positions, velocities of this step) and ``mj_step2``.
         """
-        v = self._views  # cached views into MjData (its buffers never move)
-        k, c, kr, cr = self._arm
-        if self._uses_arm:  # (angular, linear) velocity of the hand at its origin, world frame
-            mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._hand_body, self._vel6, 0)
-        _kernels.hand_wrench(self._user_wrench, self._weight_n, k, c, kr, cr, v["anchor_pos"], v["hand_pos"],
-                             v["anchor_quat"], v["hand_quat"], self._vel6, self._anchor_vel, v["xfrc"])
+        # the hand's (angular, linear) velocity at its centre of mass (mjOBJ_BODY) from cvel, world frame
+        _kernels.hand_forces(self._hand_state, self._hand_ids, self._uses_arm, *self._hand_arrays)
 
     # ---- rendering -----------------------------------------------------------------
     def _renderer(self, width: int, height: int, samples: int | None = None) -> mujoco.Renderer:
