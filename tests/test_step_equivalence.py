@@ -10,6 +10,10 @@ rewards, episode ends and ``info`` values (every key, in the same order). No tol
 the kernels repeat the Python operations in order without fast-math; the one matrix product (the
 spring's ``R R_a^T``) goes to BLAS in both paths (numba and numpy load the same OpenBLAS here; on a
 machine where they differ, the spring rows would agree to ~1e-16 relative instead).
+
+Both paths read velocities through ``sim._kernels.object_velocity`` (``MjData.cvel``, in the hand
+forces, the user-port sample and ``Physics.step_state``); its oracle is MuJoCo's own
+``mj_objectVelocity``, in ``tests/test_sim_kernels.py``.
 """
 
 from __future__ import annotations

@@ -131,10 +131,11 @@ def measure_speed(configs: list[dict], seed: int = 0) -> list[dict]:
 PROFILED_CALLS = (  # (object path on the unwrapped env, method): the public callees of env.step
     ("sim", "step_clipped"), ("scenario", "apply"), ("source", "update"), ("controller", "render"),
     ("controller", "begin"), ("controller", "torques"), ("physics", "step_state"), ("physics", "platform_pose"),
-    ("physics", "diverged"), ("source", "pose"), ("physics", "user_port_sample"), ("user_port", "sample"),
+    ("physics", "diverged"), ("source", "pose"), ("user_port", "sample_physics"),
 )
 """(``controller.render`` is the compiled control step of the default path; ``begin`` and
-``torques`` run on the Python path: passivity control or a user's ``VirtualEnv``.)"""
+``torques`` run on the Python path: passivity control or a user's ``VirtualEnv``;
+``user_port.sample_physics`` includes ``physics.user_port_sample``.)"""
 
 
 def profile_step(kwargs: dict, steps: int, seed: int = 0) -> list[dict]:

@@ -44,6 +44,7 @@ class HapticController:
 
     def __init__(self, params: MEPaMParams, gravity: GravityModel | None = None) -> None:
         self.params = params
+        self._zero6 = np.zeros(6)
         self.gravity = gravity
         self._g = params.geometry_vector()
         self._j = np.zeros((6, 6))
@@ -52,9 +53,20 @@ class HapticController:
         self.jacobian_ok = True
         self.limit_nm = params.motor_torque_limit_nm
         self.out = ControlOutput(np.zeros(6), np.zeros(6), np.zeros(6, bool), True)
-        self._zero6 = np.zeros(6)
         self._status = np.zeros(1, np.int64)
         self.n_saturated = 0
+
+    @property
+    def gravity(self) -> GravityModel | None:
+        """The gravity model of the compensation (None: off); assigning one takes effect at the next step."""
+        return self._gravity
+
+    @gravity.setter
+    def gravity(self, g: GravityModel | None) -> None:
+        self._gravity = g
+        z = self._zero6  # the compiled step's gravity arguments, fixed until the next assignment
+        self._gravity_args = (g is not None, g.motor_coef_nm if g is not None else z,
+                              g.inv_belt_ratio if g is not None else z)
 
     def begin(self, q: np.ndarray, qd: np.ndarray, vertices_hat: np.ndarray) -> np.ndarray:
         """Factor J(q, X_hat) and return the estimated centroid twist (v_c, omega), F0 (the
@@ -86,11 +98,11 @@ class HapticController:
         scale, gated when ``gate``; wrench; torque) into ``wrench_commanded`` and ``scaled``, and
         :meth:`torques` (no gravity compensation in torque mode), in one compiled call with the
         same results as those calls one by one."""
-        o, g, z = self.out, self.gravity, self._zero6
+        o = self.out
+        on, coef, inv_k = self._gravity_args
         self.n_saturated = CK.control_step(
             q, qd, vertices_hat, rotation_hat, self._g, self._j, self.twist_hat, self.centroid_hat, kinds, prm,
-            composite, action, scale, mode, gate, wrench_desired, wrench_commanded, scaled, g is not None,
-            g.motor_coef_nm if g is not None else z, g.inv_belt_ratio if g is not None else z, z, self.limit_nm,
-            o.tau_unclipped_nm, o.tau_nm, o.saturated, self._status)
+            composite, action, scale, mode, gate, wrench_desired, wrench_commanded, scaled, on, coef, inv_k,
+            self._zero6, self.limit_nm, o.tau_unclipped_nm, o.tau_nm, o.saturated, self._status)
         self.jacobian_ok = o.ok = int(self._status[0]) == KK.OK
         return o

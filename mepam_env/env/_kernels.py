@@ -136,6 +136,8 @@ def clip_action(action, out):
 def as_action_array(action) -> np.ndarray:
     """``action`` as a real ndarray for :func:`clip_action`; ``TypeError`` for anything that is not
     real numbers (None, strings, complex, objects), naming the argument."""
+    if type(action) is np.ndarray and action.dtype.char in "fd":  # the common case: float32 / float64
+        return action
     if isinstance(action, np.ndarray):
         a = action
     elif action is None or isinstance(action, (str, bytes)):

@@ -295,6 +295,11 @@ class MEPaMHapticEnv(gym.Env):
         self._g = self.params.geometry_vector()
         self._centroid_local = self.params.centroid_local()
         self._cos_max_tilt = math.cos(max_tilt_rad)
+        self._radius_m = float(workspace_radius_m)
+        self._condition_steps = int(condition_check_steps)
+        rc = self.reward_config
+        self._reward_weights = (rc.w_transparency, rc.w_action, rc.force_scale_n, rc.moment_scale_nm)
+        self._names = ("", "")
         self._last_action = np.zeros(6)
         self._action = np.zeros(6)
         self._wrench_desired = np.zeros(6)
@@ -380,6 +385,7 @@ class MEPaMHapticEnv(gym.Env):
         self._compile_venv()
         self._task_id = name_code(self.scenario.task_name, TASK_CODES)
         self._profile_id = name_code(self.scenario.profile_name, PROFILE_CODES)
+        self._names = (self.scenario.task_name, self.scenario.profile_name)  # info["task"], info["profile"]
         self.source.reset(start, q0, 0.0, np.random.default_rng(rng.integers(2**63)), self.sim)
         if self.passivity is not None:
             self.passivity.reset(self.device.read(q0))
@@ -423,58 +429,58 @@ class MEPaMHapticEnv(gym.Env):
         if n_clipped < 0:
             raise ValueError(f"action must be 6 finite real numbers (values outside [-1, 1] are clipped and "
                              f"counted in info['action_clipped']), got {action!r}")
-        phys, src, ctrl = self.sim.physics, self.source, self.controller
+        sim, src, ctrl = self.sim, self.source, self.controller
+        phys = sim.physics
         if self.scenario.venv is not self._venv:
             self._compile_venv()
         kinds, prm, composite, compiled = self._venv_kernel
         q, qd = phys.actuator_state_view()  # read before the physics step only
-        if self._reads_encoders:
+        reads = self._reads_encoders
+        if reads:
             q = self.device.read(q)
-        b_hat = src.vertices
-        fd, wc, scaled = self._wrench_desired, self._wrench_commanded, self._scaled
-        pc = self.passivity
-        if compiled and pc is None:  # the common case: one compiled call (control._kernels.control_step)
-            out = ctrl.render(q, qd, b_hat, src.rotation, kinds, prm, composite, a, self._action_scale,
-                              self._mode_code, self._gate, fd, wc, scaled)
+        fd = self._wrench_desired
+        if compiled and self.passivity is None:  # the common case: one compiled call (control._kernels.control_step)
+            out = ctrl.render(q, qd, src.vertices, src.rotation, kinds, prm, composite, a, self._action_scale,
+                              self._mode_code, self._gate, fd, self._wrench_commanded, self._scaled)
         else:
-            out = self._control_python(q, qd, b_hat, a)
-        self.scenario.apply(self._t, self.sim)
+            out = self._control_python(q, qd, src.vertices, a)
+        self.scenario.apply(self._t, sim)
+        port, tau = self.user_port, out.tau_nm
         for _ in range(self.n_substeps):  # one user-port power sample per physics step
-            self.sim.step_clipped(out.tau_nm, 1)
-            self.user_port.sample(phys.user_port_sample(self.user_port.sample_buffer))
-        self._t += self.dt
-        self._steps += 1
+            sim.step_clipped(tau, 1)
+            port.sample_physics(phys)
+        t = self._t = self._t + self.dt
+        steps = self._steps = self._steps + 1
         if self._renders_on_step:
-            self._renderer.on_step(self._steps)
+            self._renderer.on_step(steps)
         diverged = phys.diverged()
         if diverged:  # report, and put the device back at a valid pose so nothing downstream sees NaN
             phys.clear_warnings()
-            self.sim.set_pose(home_pose(self.params))
+            sim.set_pose(home_pose(self.params))
         truth = phys.platform_pose()
         q = phys.encoder_angles_view()
-        src.update(self._t, truth, self.device.read(q) if self._reads_encoders else q, self.sim)
-        if self.obs_mode == "image":
+        src.update(t, truth, self.device.read(q) if reads else q, sim)
+        obs_mode = self.obs_mode
+        if obs_mode == "image":
             self._capture_image()
-        c = self._cfg
-        tw, ideal = self._twist_true, self._ideal
-        flags, ep, er = phys.step_state(src.vertices, src.rotation, self._home_centroid, c["workspace_radius_m"],
-                                        self._cos_max_tilt, tw, self._felt, self._centroid_true)
+        tw, ideal, felt = self._twist_true, self._ideal, self._felt
+        flags, ep, er = phys.step_state(src.vertices, src.rotation, self._home_centroid, self._radius_m,
+                                        self._cos_max_tilt, tw, felt, self._centroid_true)
         if not compiled:
             ideal[:] = self._venv.wrench(self._centroid_true, tw[:3], truth.rotation, tw[3:])
-        rc = self.reward_config
         q, qd = phys.actuator_state_view()  # the new state (the observation's encoder angles and rates)
-        terms = post_step(kinds, prm, composite, compiled, self._centroid_true, tw, truth.rotation, self._felt, a,
-                          rc.w_transparency, rc.w_action, rc.force_scale_n, rc.moment_scale_nm, ideal,
-                          self._last_action, self._plucker_obs, self._obs_buf, src.plucker, q, qd, src.vertices,
-                          src.rotation, self._twist_hat, fd, src.ok, src.age_s, PLUCKER_OFFSETS, PLUCKER_LOW,
-                          PLUCKER_HIGH)
+        w_t, w_a, f_s, m_s = self._reward_weights
+        terms = post_step(kinds, prm, composite, compiled, self._centroid_true, tw, truth.rotation, felt, a,
+                          w_t, w_a, f_s, m_s, ideal, self._last_action, self._plucker_obs, self._obs_buf, src.plucker,
+                          q, qd, src.vertices, src.rotation, self._twist_hat, fd, src.ok, src.age_s, PLUCKER_OFFSETS,
+                          PLUCKER_LOW, PLUCKER_HIGH)
         reasons = self._termination(truth, diverged, flags) if (flags or diverged or src.failing_s
-                                                                or self._steps % c["condition_check_steps"] == 0) \
+                                                                or steps % self._condition_steps == 0) \
             else _NO_REASONS
         terminated = bool(reasons)
-        truncated = (not terminated) and self._steps >= self.max_steps
+        truncated = (not terminated) and steps >= self.max_steps
         self._episode_over = terminated or truncated
-        obs = self._obs_buf.copy() if self.obs_mode == "plucker" else self._observation(truth, filled=True)
+        obs = self._obs_buf.copy() if obs_mode == "plucker" else self._observation(truth, filled=True)
         info = self._info(truth, src.pose(), out, terms, reasons, n_clipped, diverged, ep, er)
         return obs, terms[0] + terms[1], terminated, truncated, info
 
@@ -559,6 +565,7 @@ class MEPaMHapticEnv(gym.Env):
         :func:`~mepam_env.env.rewards.reward_terms` (None at reset, with ``out``)."""
         src, pc = self.source, self.passivity
         rt, ra, fe, me = terms if terms is not None else _ZERO_TERMS
+        e_port, e_created = self.user_port.energies_j()
         info = {
             "estimation_error_m": ep, "estimation_error_rad": er, "estimate_ok": bool(src.ok),
             "wrench_desired": self._wrench_desired.copy(), "wrench_commanded": self._wrench_commanded.copy(),
@@ -567,7 +574,7 @@ class MEPaMHapticEnv(gym.Env):
             "saturation": self.controller.n_saturated / 6.0 if out is not None else 0.0,
             "action_clipped": n_clipped, "time_s": self._t, "physics_diverged": diverged,
             "task_id": self._task_id, "profile_id": self._profile_id, "device_id": self._device_code,
-            "energy_user_port_j": self.user_port.energy_j, "energy_created_user_port_j": self.user_port.created_j,
+            "energy_user_port_j": e_port, "energy_created_user_port_j": e_created,
             "passivity_damping": pc.alpha_ns_per_m if pc is not None else 0.0,
             "passivity_energy_j": pc.energy_j if pc is not None else 0.0,
             "reward_transparency": rt, "reward_action": ra, "force_error_n": fe, "moment_error_nm": me,
@@ -575,8 +582,8 @@ class MEPaMHapticEnv(gym.Env):
         }
         if self.info_mode == "full":
             info["pose_true"], info["pose_estimate"] = truth, est
-            info["task"], info["profile"] = self.scenario.task_name, self.scenario.profile_name
-            info["termination"] = ",".join(reasons)
+            info["task"], info["profile"] = self._names
+            info["termination"] = ",".join(reasons) if reasons else ""
             return info
         return build_info(self.info_mode, truth, est, info, {k: info[k] for k in ZERO_TERMS}, "", "", reasons)
 

@@ -106,6 +106,16 @@ class UserPortEnergy:
         (:func:`accumulate`; :meth:`sample_python` is the reference)."""
         accumulate(sample12, self._last, self.totals, self.dt_s)
 
+    def sample_physics(self, physics) -> None:
+        """:meth:`sample` of :meth:`~mepam_env.sim.physics.Physics.user_port_sample` read into
+        :attr:`sample_buffer` (one call of the control loop per physics step)."""
+        accumulate(physics.user_port_sample(self.sample_buffer), self._last, self.totals, self.dt_s)
+
+    def energies_j(self) -> tuple[float, float]:
+        """``(energy_j, created_j)`` in one call (J; the info dict's two entries)."""
+        e, m = self.totals[:2].tolist()
+        return e, (-m if m < 0.0 else 0.0)
+
     def sample_python(self, sample12: np.ndarray) -> None:
         """:meth:`sample` in numpy (the reference path of ``tests/test_step_equivalence.py``)."""
         s = sample12
