@@ -281,7 +281,8 @@ class MEPaMSim:
         if self._ctrl_scatter is not None:
             self.data.ctrl[self._ctrl_scatter] = self._ctrl
         m, d, play = self.model, self.data, self.device_play
-        hs, ids, arm, (cv, sc, xi, xp, xq, mp, mq, xf) = self._hand_state, self._hand_ids, self._uses_arm, self._hand_arrays
+        hs, ids, arm = self._hand_state, self._hand_ids, self._uses_arm
+        cv, sc, xi, xp, xq, mp, mq, xf = self._hand_arrays
         for _ in range(n):
             mujoco.mj_step1(m, d)
             _kernels.hand_forces(hs, ids, arm, cv, sc, xi, xp, xq, mp, mq, xf)  # = _update_hand_forces
