@@ -199,6 +199,9 @@ class RunConfig:
     start_method: str = "forkserver"  # SubprocVecEnv start method
     env_id: str = ENV_ID
     env_kwargs: dict = field(default_factory=dict)
+    # A hand-written controller of agents.baselines.HAND_WRITTEN_CONTROLLERS the policy's residual is added
+    # to (agents.stacking.StackedResidual); its env kwargs are merged into env_kwargs when parsed. None: none.
+    base_controller: str | None = None
     policy: str = "MlpPolicy"
     policy_kwargs: dict = field(default_factory=dict)
     hyperparams: dict = field(default_factory=dict)
@@ -405,6 +408,26 @@ def _action_noise(spec, n_actions: int):
     return kinds[kind](mean=np.zeros(n_actions), sigma=sigma * np.ones(n_actions))
 
 
+def merge_base_controller(name: str, env_kwargs: Mapping, where: str = "env_kwargs",
+                          only_conflicts: bool = False) -> dict:
+    """``env_kwargs`` plus the env kwargs base controller ``name`` needs (``action_mode: residual``, and
+    ``passivity_control: tdpc`` for the tdpc ones); ConfigError for an unknown name or a conflicting value.
+    ``only_conflicts``: check, but add nothing (the eval env's overrides)."""
+    from .stacking import base_controller_env_kwargs  # lazy: agents.baselines imports mepam_env.env (MuJoCo)
+
+    try:
+        needed = base_controller_env_kwargs(name)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
+    out = dict(env_kwargs)
+    for k, v in needed.items():
+        if k in out and out[k] != v:
+            raise ConfigError(f"{where}.{k}: {out[k]!r} conflicts with base_controller {name!r} (needs {v!r})")
+        if not only_conflicts:
+            out[k] = v
+    return out
+
+
 def parse_config(raw: Mapping) -> RunConfig:
     """Validate a raw mapping and build the :class:`RunConfig`."""
     if not isinstance(raw, Mapping):
@@ -430,6 +453,10 @@ def parse_config(raw: Mapping) -> RunConfig:
         raise ConfigError("eval.freq and eval.n_episodes must be >= 1")
     if cfg.checkpoint.freq < 0:
         raise ConfigError(f"checkpoint.freq must be >= 0, got {cfg.checkpoint.freq}")
+    if cfg.base_controller is not None:
+        cfg = replace(cfg, env_kwargs=merge_base_controller(cfg.base_controller, cfg.env_kwargs),
+                      eval=replace(cfg.eval, env_kwargs=merge_base_controller(cfg.base_controller, cfg.eval.env_kwargs,
+                                                                              "eval.env_kwargs", only_conflicts=True)))
     if cfg.env_id in mepam_env.VERSIONS:
         validate_env_kwargs(cfg.env_kwargs)
         validate_env_kwargs(cfg.eval.env_kwargs, "eval.env_kwargs")

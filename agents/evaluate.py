@@ -116,10 +116,12 @@ class AgentSpec:
             raise ValueError("give exactly one of run_dir and baseline")
         self.run_dir, self.baseline, self.which = run_dir, baseline, which
         self.model = self.vecnorm = None
+        self.base_controller: str | None = None  # a run's config key: its envs are StackedResidual
         if run_dir is not None:
             self.model, self.vecnorm, cfg = load_agent_run(run_dir, which)
-            self.env_kwargs = copy.deepcopy(cfg.env_kwargs)
+            self.env_kwargs = copy.deepcopy(cfg.env_kwargs)  # with the base controller's, if any (merged)
             self.env_id = cfg.env_id
+            self.base_controller = getattr(cfg, "base_controller", None)
             self.label = f"{Path(run_dir).name} ({which})"
         else:
             check_baseline_name(baseline)
@@ -164,7 +166,7 @@ def evaluate(spec: AgentSpec, profiles: Sequence[str] | None = None, episodes: i
     out: dict[str, list[EpisodeResult]] = {}
     for p in profiles:
         kw = eval_env_kwargs(spec.env_kwargs, p, pose_source, noise, episode_length_s, env_kwargs)
-        env = make_single_env(spec.env_id, kw, monitor=False)
+        env = make_single_env(spec.env_id, kw, monitor=False, base_controller=spec.base_controller)
         try:
             out[p] = run_episodes(env, spec.agent(env, seed), episodes, seed=seed, deterministic=deterministic)
         finally:
@@ -214,7 +216,7 @@ def record_video(spec: AgentSpec, path: str | Path, profile: str, seed: int, pos
     """MP4 of one episode: outside view | leg camera, side by side, subsampled to ~``fps``."""
     kw = eval_env_kwargs(spec.env_kwargs, profile, pose_source, None, episode_length_s, env_kwargs)
     kw.update(render_mode="rgb_array", render_size=tuple(size))
-    env = make_single_env(spec.env_id, kw, monitor=False)
+    env = make_single_env(spec.env_id, kw, monitor=False, base_controller=spec.base_controller)
     control_hz = 1.0 / env.unwrapped.dt
     every = max(1, int(round(control_hz / fps)))
     frames: list[np.ndarray] = []

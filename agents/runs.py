@@ -37,6 +37,7 @@ import mepam_env  # registers MEPaM-Haptic-v0 for gym.make
 
 from .config import RunConfig, load_config
 from .paths import runs_root
+from .stacking import StackedResidual
 
 # stable_baselines3 (and torch, ~5-8 s to import) is imported inside the functions that build or load
 # learners, so that evaluating a baseline (agents.evaluate --baseline, the benchmarks) does not load it.
@@ -140,10 +141,13 @@ def held_out_episodes(n: int, seed: int = 10_000, profiles=None) -> list[tuple[s
 
 
 def make_single_env(env_id: str, env_kwargs: dict, seed: int | None = None, monitor: bool = True,
-                    slim_info: bool = False):
+                    slim_info: bool = False, base_controller: str | None = None):
     """One environment (module-level so SubprocVecEnv can pickle it under forkserver/spawn):
-    :func:`make_env`, then :class:`SlimInfo` (``slim_info``) and SB3's ``Monitor`` (``monitor``)."""
+    :func:`make_env`, then :class:`agents.stacking.StackedResidual` (``base_controller``: the run
+    config's key, None: none), :class:`SlimInfo` (``slim_info``) and SB3's ``Monitor`` (``monitor``)."""
     env = make_env(env_id, **env_kwargs)
+    if base_controller is not None:
+        env = StackedResidual(env, base_controller)
     if slim_info:
         env = SlimInfo(env)
     if monitor:
@@ -155,10 +159,10 @@ def make_single_env(env_id: str, env_kwargs: dict, seed: int | None = None, moni
     return env
 
 
-def _thunk(env_id, env_kwargs, seed, slim_info=True, episodes=None):
+def _thunk(env_id, env_kwargs, seed, slim_info=True, episodes=None, base_controller=None):
     if multiprocessing.parent_process() is not None:  # a SubprocVecEnv worker: leave Ctrl-C to the learner
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-    env = make_single_env(env_id, env_kwargs, seed, slim_info=slim_info)
+    env = make_single_env(env_id, env_kwargs, seed, slim_info=slim_info, base_controller=base_controller)
     return env if episodes is None else FixedEpisodes(env, episodes)
 
 
@@ -197,11 +201,14 @@ def build_vec_env(cfg: RunConfig, env_kwargs: dict, n_envs: int, seed: int, vec_
     ``training=False``: the statistics are frozen and rewards are not normalised (evaluation).
     ``slim_info``: only the scalar info entries of :data:`TRAIN_INFO_KEYS` (faster).
     ``episodes``: ``(profile, seed)`` pairs: each env is wrapped in :class:`FixedEpisodes` (evaluation).
+    ``cfg.base_controller``: each env is a :class:`agents.stacking.StackedResidual` on that controller
+    (training envs and the eval callback's alike).
     """
     from stable_baselines3.common.vec_env import (DummyVecEnv, SubprocVecEnv, VecNormalize,  # SB3: note at the top
                                                   VecTransposeImage)
 
-    fns = [partial(_thunk, cfg.env_id, env_kwargs, seed + i, slim_info, episodes) for i in range(n_envs)]
+    fns = [partial(_thunk, cfg.env_id, env_kwargs, seed + i, slim_info, episodes, cfg.base_controller)
+           for i in range(n_envs)]
     kind = vec_env or cfg.vec_env
     if kind == "subproc" and n_envs > 1:
         venv = SubprocVecEnv(fns, start_method=cfg.start_method)
