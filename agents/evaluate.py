@@ -21,6 +21,10 @@ handwritten, random) or a hand-written controller of :data:`agents.baselines.HAN
 controller's own (``passivity_control="tdpc"``). So ``--compare tdpc`` puts the passivity controller
 under the zero residual, and ``--compare zero`` is the zero residual on the run's env kwargs as they are
 (for a run trained with ``passivity_control: tdpc`` that is the tdpc controller too).
+
+A run trained with a ``base_controller`` (:mod:`agents.stacking`) is evaluated on the env it trained on:
+its policy's residual stacked on that controller's. A baseline always drives the plain env, so
+``--compare tdpc+handwritten`` on a run stacked on ``tdpc+handwritten`` compares it with its base alone.
 """
 
 from __future__ import annotations
