@@ -7,7 +7,8 @@
     python -m agents.evaluate RUN_SEED0 RUN_SEED1 RUN_SEED2 --compare zero   # + ratio mean ± std over runs
 
 The env kwargs are those of the run's ``config.yaml`` (a baseline: ``--config``'s, else the env
-defaults), then ``--pose-source``, ``--noise``, ``--episode-length-s`` (default 2.0 s, the env's
+defaults), then ``--pose-source`` (default: the run's own, so a run trained on ``vision_predicted`` is
+evaluated on it), ``--noise``, ``--episode-length-s`` (default 2.0 s, the env's
 standard episode, whatever the training length) and ``--env-kwarg key=value``; each profile
 replaces ``profile``. Episode ``k`` of every profile uses seed ``--seed + k``, so runs and
 baselines see the same episodes. The VecNormalize statistics are frozen and rewards are not
@@ -273,7 +274,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", default="final", help="final (model.zip), best (best_model.zip) or a .zip path")
     p.add_argument("--episodes", "-n", type=int, default=5, help="episodes per profile (default 5)")
     p.add_argument("--profile", "-p", nargs="+", action="extend", help="profiles (default: the held-out set)")
-    p.add_argument("--pose-source", default="vision", help="pose source (default vision)")
+    p.add_argument("--pose-source", default=None,
+                   help="pose source (default: the run's, or --config's; else the env default, vision)")
     p.add_argument("--noise", help="noise model of vision (YAML value, e.g. paper, none, [gaussian, 1.0])")
     p.add_argument("--episode-length-s", type=float, default=EVAL_EPISODE_LENGTH_S,
                    help=f"episode length (default {EVAL_EPISODE_LENGTH_S} s)")
@@ -339,7 +341,8 @@ def main(argv=None) -> int:
         if not args.episode_length_s > 0:
             raise ValueError(f"--episode-length-s must be > 0, got {args.episode_length_s}")
         for spec in specs:  # build each env once (its checks name the argument), before any episode
-            check_env_kwargs({**spec.env_kwargs, **extra, "pose_source": args.pose_source,
+            check_env_kwargs({**spec.env_kwargs, **extra,
+                              **({"pose_source": args.pose_source} if args.pose_source is not None else {}),
                               **({"noise": noise} if noise is not None else {})}, spec.env_id)
     except (ConfigError, *USER_ERRORS) as e:
         return fail(e)
@@ -355,7 +358,8 @@ def main(argv=None) -> int:
                 cspec = AgentSpec.compare(args.compare, spec)
                 cmp_cache[ck] = summarize_profiles(evaluate(cspec, progress=True, **common))
             cmp = cmp_cache[ck]
-        print(f"\n{spec.label}: pose_source={args.pose_source}, {args.episodes} episodes per profile, "
+        pose = args.pose_source or spec.env_kwargs.get("pose_source", "vision")
+        print(f"\n{spec.label}: pose_source={pose}, {args.episodes} episodes per profile, "
               f"seeds {args.seed}..{args.seed + args.episodes - 1}, "
               f"{'deterministic' if args.deterministic else 'stochastic'}\n")
         print(markdown_table(res, cmp, args.compare or "baseline"))

@@ -163,3 +163,14 @@ def test_train_and_evaluate_build_the_stacked_env(tmp_path):
     unstacked = evaluate(AgentSpec.compare("zero", spec), **common)["push_into_wall"][0]  # tdpc, no damping
     np.testing.assert_allclose(run.wrench_felt, base.wrench_felt, rtol=0, atol=1e-12)
     assert np.max(np.abs(run.wrench_felt - unstacked.wrench_felt)) > 1e-3
+    # the CLI evaluates the run on its own pose source (vision_predicted), not the env default (vision)
+    import json
+
+    from agents.evaluate import main
+    from agents.metrics import summarize
+
+    out = tmp_path / "eval.json"
+    assert main([str(tmp_path), "-n", "1", "-p", "push_into_wall", "--seed", str(SEEDS[0]),
+                 "--episode-length-s", str(KW["episode_length_s"]), "--json", str(out)]) == 0
+    cli = json.loads(out.read_text())["results"][0]["summary"]["push_into_wall"]["force_rmse_n"]
+    assert cli == pytest.approx(summarize([run])["force_rmse_n"], rel=1e-12)
