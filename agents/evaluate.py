@@ -7,7 +7,8 @@
     python -m agents.evaluate RUN_SEED0 RUN_SEED1 RUN_SEED2 --compare zero   # + ratio mean ± std over runs
 
 The env kwargs are those of the run's ``config.yaml`` (a baseline: ``--config``'s, else the env
-defaults), then ``--pose-source``, ``--noise``, ``--episode-length-s`` (default 2.0 s, the env's
+defaults), then ``--pose-source`` (default: the run's own, so a run trained on ``vision_predicted`` is
+evaluated on it), ``--noise``, ``--episode-length-s`` (default 2.0 s, the env's
 standard episode, whatever the training length) and ``--env-kwarg key=value``; each profile
 replaces ``profile``. Episode ``k`` of every profile uses seed ``--seed + k``, so runs and
 baselines see the same episodes. The VecNormalize statistics are frozen and rewards are not
@@ -21,6 +22,10 @@ handwritten, random) or a hand-written controller of :data:`agents.baselines.HAN
 controller's own (``passivity_control="tdpc"``). So ``--compare tdpc`` puts the passivity controller
 under the zero residual, and ``--compare zero`` is the zero residual on the run's env kwargs as they are
 (for a run trained with ``passivity_control: tdpc`` that is the tdpc controller too).
+
+A run trained with a ``base_controller`` (:mod:`agents.stacking`) is evaluated on the env it trained on:
+its policy's residual stacked on that controller's. A baseline always drives the plain env, so
+``--compare tdpc+handwritten`` on a run stacked on ``tdpc+handwritten`` compares it with its base alone.
 """
 
 from __future__ import annotations
@@ -116,10 +121,12 @@ class AgentSpec:
             raise ValueError("give exactly one of run_dir and baseline")
         self.run_dir, self.baseline, self.which = run_dir, baseline, which
         self.model = self.vecnorm = None
+        self.base_controller: str | None = None  # a run's config key: its envs are StackedResidual
         if run_dir is not None:
             self.model, self.vecnorm, cfg = load_agent_run(run_dir, which)
-            self.env_kwargs = copy.deepcopy(cfg.env_kwargs)
+            self.env_kwargs = copy.deepcopy(cfg.env_kwargs)  # with the base controller's, if any (merged)
             self.env_id = cfg.env_id
+            self.base_controller = getattr(cfg, "base_controller", None)
             self.label = f"{Path(run_dir).name} ({which})"
         else:
             check_baseline_name(baseline)
@@ -164,7 +171,7 @@ def evaluate(spec: AgentSpec, profiles: Sequence[str] | None = None, episodes: i
     out: dict[str, list[EpisodeResult]] = {}
     for p in profiles:
         kw = eval_env_kwargs(spec.env_kwargs, p, pose_source, noise, episode_length_s, env_kwargs)
-        env = make_single_env(spec.env_id, kw, monitor=False)
+        env = make_single_env(spec.env_id, kw, monitor=False, base_controller=spec.base_controller)
         try:
             out[p] = run_episodes(env, spec.agent(env, seed), episodes, seed=seed, deterministic=deterministic)
         finally:
@@ -214,7 +221,7 @@ def record_video(spec: AgentSpec, path: str | Path, profile: str, seed: int, pos
     """MP4 of one episode: outside view | leg camera, side by side, subsampled to ~``fps``."""
     kw = eval_env_kwargs(spec.env_kwargs, profile, pose_source, None, episode_length_s, env_kwargs)
     kw.update(render_mode="rgb_array", render_size=tuple(size))
-    env = make_single_env(spec.env_id, kw, monitor=False)
+    env = make_single_env(spec.env_id, kw, monitor=False, base_controller=spec.base_controller)
     control_hz = 1.0 / env.unwrapped.dt
     every = max(1, int(round(control_hz / fps)))
     frames: list[np.ndarray] = []
@@ -267,7 +274,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", default="final", help="final (model.zip), best (best_model.zip) or a .zip path")
     p.add_argument("--episodes", "-n", type=int, default=5, help="episodes per profile (default 5)")
     p.add_argument("--profile", "-p", nargs="+", action="extend", help="profiles (default: the held-out set)")
-    p.add_argument("--pose-source", default="vision", help="pose source (default vision)")
+    p.add_argument("--pose-source", default=None,
+                   help="pose source (default: the run's, or --config's; else the env default, vision)")
     p.add_argument("--noise", help="noise model of vision (YAML value, e.g. paper, none, [gaussian, 1.0])")
     p.add_argument("--episode-length-s", type=float, default=EVAL_EPISODE_LENGTH_S,
                    help=f"episode length (default {EVAL_EPISODE_LENGTH_S} s)")
@@ -333,7 +341,8 @@ def main(argv=None) -> int:
         if not args.episode_length_s > 0:
             raise ValueError(f"--episode-length-s must be > 0, got {args.episode_length_s}")
         for spec in specs:  # build each env once (its checks name the argument), before any episode
-            check_env_kwargs({**spec.env_kwargs, **extra, "pose_source": args.pose_source,
+            check_env_kwargs({**spec.env_kwargs, **extra,
+                              **({"pose_source": args.pose_source} if args.pose_source is not None else {}),
                               **({"noise": noise} if noise is not None else {})}, spec.env_id)
     except (ConfigError, *USER_ERRORS) as e:
         return fail(e)
@@ -349,7 +358,8 @@ def main(argv=None) -> int:
                 cspec = AgentSpec.compare(args.compare, spec)
                 cmp_cache[ck] = summarize_profiles(evaluate(cspec, progress=True, **common))
             cmp = cmp_cache[ck]
-        print(f"\n{spec.label}: pose_source={args.pose_source}, {args.episodes} episodes per profile, "
+        pose = args.pose_source or spec.env_kwargs.get("pose_source", "vision")
+        print(f"\n{spec.label}: pose_source={pose}, {args.episodes} episodes per profile, "
               f"seeds {args.seed}..{args.seed + args.episodes - 1}, "
               f"{'deterministic' if args.deterministic else 'stochastic'}\n")
         print(markdown_table(res, cmp, args.compare or "baseline"))
