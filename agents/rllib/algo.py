@@ -2,7 +2,8 @@
 
 :func:`build_algo_config` is the one place that calls RLlib's config API: ``environment`` (the registered
 :func:`agents.rllib.config.make_rllib_env` with the run's env kwargs), ``env_runners`` (runners, envs per
-runner, fractional CPUs, rollout fragment, the ``MeanStdFilter`` observation normalisation), ``training``
+runner, fractional CPUs, rollout fragment, the ``MeanStdFilter`` observation normalisation, the held
+exploration noise of :mod:`agents.rllib.noise` for ``use_sde``), ``training``
 (:func:`agents.rllib.config.rllib_training`), ``rl_module`` (``DefaultModelConfig``), ``resources``,
 ``callbacks`` and ``debugging(seed=...)``.
 """
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 from ..config import RunConfig
 from .callbacks import MEPaMCallback
-from .config import ENV_NAME, RLlibSection, env_config, make_rllib_env, model_config, rllib_training
+from .config import ENV_NAME, RLlibSection, env_config, exploration, make_rllib_env, model_config, rllib_training
 
 
 SAMPLE_TIMEOUT_S = 3600.0
@@ -55,6 +56,11 @@ def build_algo_config(cfg: RunConfig, section: RLlibSection):
                      sample_timeout_s=SAMPLE_TIMEOUT_S)
     if n.enabled and n.norm_obs:
         runner_kw["env_to_module_connector"] = obs_filter_connector(n.clip_obs)
+    ex = exploration(cfg)
+    if ex is not None:  # SB3's gSDE keys: held exploration noise in the module-to-env pipeline
+        from .noise import held_noise_connector
+
+        runner_kw["module_to_env_connector"] = held_noise_connector(ex["hold_steps"], cfg.seed)
     conf = conf.env_runners(**runner_kw)
     mc = model_config(cfg)
     extra = {k: mc.pop(k) for k in [k for k in mc if k.startswith("_")]}  # read by MEPaMCallback

@@ -1,5 +1,6 @@
-"""The RLlib callback of :mod:`agents.rllib.train`: force and moment RMSE of the training env steps, and
-the initial log std of the policy.
+"""The RLlib callback of :mod:`agents.rllib.train`: force and moment RMSE of the training env steps, the
+initial log std of the policy, and the env runner's seed for the held exploration noise
+(:mod:`agents.rllib.noise`).
 
 Each env runner, at the end of its ``sample()``, adds up the squared ``info["force_error_n"]`` and
 ``info["moment_error_nm"]`` of the steps it collected (every episode chunk, finished or not) and logs the
@@ -76,6 +77,14 @@ class MEPaMCallback(RLlibCallback):
         algorithm.learner_group.foreach_learner(partial(init_policy_head, log_std_init=init, output_scale=scale))
         algorithm.env_runner_group.sync_weights(from_worker_or_learner_group=algorithm.learner_group,
                                                 inference_only=True)
+
+    def on_environment_created(self, *, env_runner=None, env=None, env_context=None, **kwargs) -> None:
+        """Record the env runner's seed for its env, for the held exploration noise's factory
+        (:func:`agents.rllib.noise.held_noise_connector`, built right after this in the runner)."""
+        from .noise import record_runner_seed
+
+        if env_runner is not None and env is not None:
+            record_runner_seed(env, env_runner.config.seed, env_runner.worker_index)
 
     def on_sample_end(self, *, env_runner=None, metrics_logger=None, samples=None, **kwargs) -> None:
         if metrics_logger is None or not samples:

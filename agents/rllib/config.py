@@ -7,9 +7,10 @@ optional section, ``rllib:`` (:class:`RLlibSection`), says how the work is sprea
 envs per runner, CPUs per runner and for the main process, and raw RLlib ``training()`` keys. It is split
 off before the rest is parsed by :func:`agents.config.parse_config`.
 
-The name mapping (the table in docs/ray.md) is :data:`PPO_NAMES` / :data:`SAC_NAMES`; keys with no RLlib
-counterpart are either dropped with a note (:data:`DROPPED`, e.g. gSDE: RLlib has no state-dependent
-exploration) or refused with a :class:`agents.config.ConfigError` naming the key.
+The name mapping (the table in docs/ray.md) is :data:`PPO_NAMES` / :data:`SAC_NAMES`; PPO's gSDE keys
+(``use_sde``, ``sde_sample_freq``) become the held exploration noise of :mod:`agents.rllib.noise`
+(:func:`exploration`); keys with no RLlib
+counterpart are either dropped with a note (:data:`DROPPED`, e.g. gSDE for SAC) or refused with a :class:`agents.config.ConfigError` naming the key.
 """
 
 from __future__ import annotations
@@ -57,9 +58,13 @@ SAC_NAMES = {
 }
 """SB3 SAC hyperparameter -> RLlib ``SACConfig.training`` key."""
 
+SDE_KEYS = ("use_sde", "sde_sample_freq")
+"""SB3's gSDE keys: for PPO, mapped to the held exploration noise (:func:`exploration`,
+:mod:`agents.rllib.noise`); for SAC dropped (RLlib's SAC samples a squashed Gaussian per step)."""
+
 DROPPED = {
-    "use_sde": "RLlib has no gSDE (state-dependent exploration): white Gaussian noise instead",
-    "sde_sample_freq": "RLlib has no gSDE",
+    "use_sde": "RLlib's SAC has no gSDE: white per-step Gaussian noise instead",
+    "sde_sample_freq": "RLlib's SAC has no gSDE",
     "normalize_advantage": "RLlib's PPO always standardises the advantages (SB3's default, true)",
 }
 """SB3 keys with no RLlib counterpart that are dropped (listed under ``dropped`` in ``rllib.yaml``)."""
@@ -128,12 +133,13 @@ def parse_rllib_config(raw: Mapping) -> tuple[RunConfig, RLlibSection]:
     s = parse_section(section)
     hp_map = PPO_NAMES if cfg.algo.upper() == "PPO" else SAC_NAMES
     for k, v in cfg.hyperparams.items():
-        if k not in hp_map and k not in DROPPED:
+        if k not in hp_map and k not in DROPPED and k not in SDE_KEYS:
             raise ConfigError(f"hyperparams.{k} has no RLlib counterpart for {cfg.algo}; mapped: {sorted(hp_map)}, "
                               f"dropped: {sorted(DROPPED)}")
         if k == "normalize_advantage" and v is not True:
             raise ConfigError("hyperparams.normalize_advantage: RLlib's PPO always standardises advantages "
                               "(only true is allowed)")
+    exploration(cfg)  # value checks
     if not isinstance(cfg.hyperparams.get("clip_range", 0.2), (int, float)):
         raise ConfigError("hyperparams.clip_range: schedules are not mapped to RLlib (give a number)")
     if cfg.policy not in ("MlpPolicy",):
@@ -233,9 +239,29 @@ def rllib_training(cfg: RunConfig, section: RLlibSection) -> dict:
     return out
 
 
+def exploration(cfg: RunConfig) -> dict | None:
+    """PPO's exploration noise from SB3's gSDE keys: ``use_sde: true`` -> the held Gaussian noise of
+    :mod:`agents.rllib.noise`, re-drawn every ``sde_sample_freq`` env steps (SB3's default -1: once per
+    rollout in SB3, here once per episode: ``hold_steps: None``) and at every episode start.
+    None: RLlib's white per-step Gaussian (``use_sde`` false or absent, or SAC)."""
+    hp = cfg.hyperparams
+    if cfg.algo.upper() != "PPO" or not hp.get("use_sde", False):
+        if "use_sde" in hp and not isinstance(hp["use_sde"], bool):
+            raise ConfigError(f"hyperparams.use_sde must be true or false, got {hp['use_sde']!r}")
+        return None
+    if hp["use_sde"] is not True:
+        raise ConfigError(f"hyperparams.use_sde must be true or false, got {hp['use_sde']!r}")
+    freq = hp.get("sde_sample_freq", -1)
+    if isinstance(freq, bool) or not isinstance(freq, int) or not (freq == -1 or freq >= 1):
+        raise ConfigError(f"hyperparams.sde_sample_freq must be -1 (once per episode) or an integer >= 1 "
+                          f"(env steps), got {freq!r}")
+    return {"type": "HeldGaussianNoise", "hold_steps": None if freq == -1 else int(freq)}
+
+
 def dropped(cfg: RunConfig) -> dict[str, str]:
     """The config's keys that the RLlib run ignores, with the reason."""
-    out = {f"hyperparams.{k}": DROPPED[k] for k in cfg.hyperparams if k in DROPPED}
+    out = {f"hyperparams.{k}": DROPPED[k] for k in cfg.hyperparams
+           if k in DROPPED and (k not in SDE_KEYS or cfg.algo.upper() != "PPO")}
     if cfg.normalize.enabled and cfg.normalize.norm_obs_keys:
         out["normalize.norm_obs_keys"] = "MeanStdFilter normalises every observation entry"
     if cfg.algo.upper() == "SAC" and "log_std_init" in cfg.policy_kwargs:
