@@ -58,9 +58,9 @@ def build_algo_config(cfg: RunConfig, section: RLlibSection):
         runner_kw["env_to_module_connector"] = obs_filter_connector(n.clip_obs)
     ex = exploration(cfg)
     if ex is not None:  # SB3's gSDE keys: held exploration noise in the module-to-env pipeline
-        from .noise import held_noise_connector
+        from .noise import HeldNoiseFactory
 
-        runner_kw["module_to_env_connector"] = held_noise_connector(ex["hold_steps"], cfg.seed)
+        runner_kw["module_to_env_connector"] = HeldNoiseFactory(ex["hold_steps"], cfg.seed)
     conf = conf.env_runners(**runner_kw)
     mc = model_config(cfg)
     extra = {k: mc.pop(k) for k in [k for k in mc if k.startswith("_")]}  # read by MEPaMCallback

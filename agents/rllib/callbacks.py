@@ -80,7 +80,7 @@ class MEPaMCallback(RLlibCallback):
 
     def on_environment_created(self, *, env_runner=None, env=None, env_context=None, **kwargs) -> None:
         """Record the env runner's seed for its env, for the held exploration noise's factory
-        (:func:`agents.rllib.noise.held_noise_connector`, built right after this in the runner)."""
+        (:class:`agents.rllib.noise.HeldNoiseFactory`, called right after this in the runner)."""
         from .noise import record_runner_seed
 
         if env_runner is not None and env is not None:

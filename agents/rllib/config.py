@@ -241,21 +241,21 @@ def rllib_training(cfg: RunConfig, section: RLlibSection) -> dict:
 
 def exploration(cfg: RunConfig) -> dict | None:
     """PPO's exploration noise from SB3's gSDE keys: ``use_sde: true`` -> the held Gaussian noise of
-    :mod:`agents.rllib.noise`, re-drawn every ``sde_sample_freq`` env steps (SB3's default -1: once per
-    rollout in SB3, here once per episode: ``hold_steps: None``) and at every episode start.
+    :mod:`agents.rllib.noise`, re-drawn every ``sde_sample_freq`` env steps and at every episode start
+    (``sde_sample_freq <= 0``, SB3's default -1: once per rollout in SB3, here once per episode:
+    ``hold_steps: None``).
     None: RLlib's white per-step Gaussian (``use_sde`` false or absent, or SAC)."""
     hp = cfg.hyperparams
-    if cfg.algo.upper() != "PPO" or not hp.get("use_sde", False):
-        if "use_sde" in hp and not isinstance(hp["use_sde"], bool):
-            raise ConfigError(f"hyperparams.use_sde must be true or false, got {hp['use_sde']!r}")
+    use = hp.get("use_sde", False)
+    if not isinstance(use, bool):
+        raise ConfigError(f"hyperparams.use_sde must be true or false, got {use!r}")
+    if cfg.algo.upper() != "PPO" or not use:
         return None
-    if hp["use_sde"] is not True:
-        raise ConfigError(f"hyperparams.use_sde must be true or false, got {hp['use_sde']!r}")
     freq = hp.get("sde_sample_freq", -1)
-    if isinstance(freq, bool) or not isinstance(freq, int) or not (freq == -1 or freq >= 1):
-        raise ConfigError(f"hyperparams.sde_sample_freq must be -1 (once per episode) or an integer >= 1 "
-                          f"(env steps), got {freq!r}")
-    return {"type": "HeldGaussianNoise", "hold_steps": None if freq == -1 else int(freq)}
+    if isinstance(freq, bool) or not isinstance(freq, int):
+        raise ConfigError(f"hyperparams.sde_sample_freq must be an integer (env steps; <= 0: once per "
+                          f"episode), got {freq!r}")
+    return {"type": "HeldGaussianNoise", "hold_steps": int(freq) if freq >= 1 else None}
 
 
 def dropped(cfg: RunConfig) -> dict[str, str]:

@@ -29,7 +29,7 @@ Seed: one ``numpy.random.Generator`` per env runner, from ``SeedSequence([config
 (``config.seed`` + ``worker_index`` is the env runner's seed in RLlib). The factory that builds the
 piece runs inside the env runner's constructor right after :meth:`agents.rllib.callbacks.MEPaMCallback.
 on_environment_created`, which records the runner's ``(seed, worker_index)`` under its env object
-(:func:`record_runner_seed`); :func:`held_noise_connector`'s factory looks it up for the env it is given.
+(:func:`record_runner_seed`); :class:`HeldNoiseFactory` looks it up for the env it is given.
 The piece itself has no state to checkpoint or sync (``get_state() == {}``): RLlib broadcasts module-to-env
 states to every runner, which would make all runners draw the same noise.
 """
@@ -122,19 +122,25 @@ class HeldGaussianNoise(ConnectorV2):
         return batch
 
 
-def held_noise_connector(hold_steps: int | None, base_seed: int | None):
+class HeldNoiseFactory:
     """The ``module_to_env_connector`` factory of :func:`agents.rllib.algo.build_algo_config`: a
     :class:`HeldGaussianNoise` seeded with the env runner's ``(seed, worker_index)`` (recorded by the
-    callback for the env object; a runner without an env, the driver's, never samples: worker 0)."""
-    check_hold_steps(hold_steps)
+    callback for the env object; a runner without an env, the driver's, never samples: worker 0). A
+    module-level class, so that Ray pickles it by reference and the runner's :data:`_RUNNER_SEEDS` is read
+    (a closure would be pickled by value with a copy of that dict)."""
 
-    def make(env=None, spaces=None, device=None):
-        key = id(getattr(env, "unwrapped", env)) if env is not None else None
-        if env is not None and key not in _RUNNER_SEEDS:
-            raise RuntimeError("HeldGaussianNoise: the env runner's seed was not recorded for its env "
-                               "(configure agents.rllib.callbacks.MEPaMCallback, whose on_environment_created "
-                               "records it)")
-        seed, worker = _RUNNER_SEEDS.pop(key) if env is not None else (base_seed, 0)
-        return HeldGaussianNoise(hold_steps=hold_steps, seed=seed, worker_index=worker)
+    def __init__(self, hold_steps: int | None, base_seed: int | None) -> None:
+        self.hold_steps = check_hold_steps(hold_steps)
+        self.base_seed = base_seed
 
-    return make
+    def __call__(self, env=None, spaces=None, device=None) -> HeldGaussianNoise:
+        if env is None:
+            seed, worker = self.base_seed, 0
+        else:
+            key = id(getattr(env, "unwrapped", env))
+            if key not in _RUNNER_SEEDS:
+                raise RuntimeError("HeldGaussianNoise: the env runner's seed was not recorded for its env "
+                                   "(configure agents.rllib.callbacks.MEPaMCallback, whose "
+                                   "on_environment_created records it)")
+            seed, worker = _RUNNER_SEEDS.pop(key)
+        return HeldGaussianNoise(hold_steps=self.hold_steps, seed=seed, worker_index=worker)
