@@ -3,7 +3,8 @@
 One PPO iteration with 2 env runners on a local Ray instance (2 CPUs, 0.5 per runner), the checkpoint
 written and reloaded (same weights, same deterministic actions as the live module), the RMSE callback's
 step count, and an evaluation of the run directory through agents.evaluate whose pooled force RMSE matches
-a recomputation from the episodes' wrench arrays. The CLI's bad-input errors need no Ray.
+a recomputation from the episodes' wrench arrays. The held exploration noise (use_sde) on a real env runner
+in this process. The CLI's bad-input errors need no Ray.
 """
 
 from __future__ import annotations
@@ -46,6 +47,118 @@ def test_mapping_of_the_shipped_ppo_config():
     assert t["lr"] == [[0, 3e-4], [cfg.total_timesteps, 0.0]]
     assert t["use_kl_loss"] is False and math.isinf(t["vf_clip_param"])
     assert sec.runners(cfg) == cfg.n_envs
+
+
+HOLD = 8  # noise held for 8 env steps; episodes of 50 steps (0.05 s at 1 kHz): 6 full blocks + 2 steps
+HELD = ["rllib.num_env_runners=0", "rllib.num_envs_per_env_runner=2", f"hyperparams.sde_sample_freq={HOLD}",
+        "env_kwargs.episode_length_s=0.05"]
+
+
+def _runner(overrides=HELD, worker_index=0):
+    """A real SingleAgentEnvRunner (in this process, no Ray instance) of the shipped PPO config."""
+    from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
+
+    from agents.rllib.algo import build_algo_config, register_env
+
+    register_env()
+    cfg, sec = load_rllib_config("ppo_residual_plucker", overrides)
+    return SingleAgentEnvRunner(config=build_algo_config(cfg, sec), worker_index=worker_index)
+
+
+def _steps(episodes):
+    """Per episode id: (t of each action, actions, means, log stds, logps), chunks of one episode joined."""
+    from ray.rllib.core.columns import Columns
+
+    out = {}
+    for e in episodes:
+        d = np.asarray(e.get_extra_model_outputs(Columns.ACTION_DIST_INPUTS), np.float64)
+        mean, log_std = np.split(d, 2, axis=-1)
+        row = (np.arange(e.t_started, e.t), np.asarray(e.get_actions(), np.float64), mean, log_std,
+               np.asarray(e.get_extra_model_outputs(Columns.ACTION_LOGP), np.float64))
+        prev = out.get(e.id_)
+        out[e.id_] = row if prev is None else tuple(np.concatenate([p, r]) for p, r in zip(prev, row))
+    return out
+
+
+def _eps(steps):
+    t, a, mean, log_std, _ = steps
+    return (a - mean) / np.exp(log_std)
+
+
+def test_held_noise_on_a_real_env_runner():
+    """use_sde + sde_sample_freq=8 -> exploration actions mean + std * eps with eps constant for t in
+    [8k, 8k+8) of each episode (across sample() chunks), re-drawn at every block and episode start, per env
+    slot; logp = the per-step Gaussian's log-density of the emitted action (torch's Normal, independently);
+    explore=False: the mean; the same (seed, worker index) -> the same noise, another worker -> other noise."""
+    import torch
+
+    runner = _runner()
+    try:
+        episodes = runner.sample(num_timesteps=2 * 60, explore=True) + runner.sample(num_timesteps=2 * 60,
+                                                                                      explore=True)
+        steps = _steps(episodes)
+        assert len(steps) >= 4  # 2 slots x (a finished 50-step episode + a started one)
+        assert sum(s[0][0] == 0 and len(s[0]) == 50 for s in steps.values()) >= 2
+        starts, draws = [], []
+        for s in steps.values():
+            t, a, mean, log_std, logp = s
+            eps = _eps(s)
+            # float32 actions: |a| <= ~1 with ulp ~1e-7, divided by std = exp(-3) ~ 0.05: ~2e-6 in eps
+            for k in np.unique(t // HOLD):
+                block = eps[t // HOLD == k]
+                np.testing.assert_allclose(block, np.broadcast_to(block[0], block.shape), atol=1e-4)
+                draws.append(block[0])
+            firsts = np.array([eps[t // HOLD == k][0] for k in np.unique(t // HOLD)])
+            assert np.all(np.abs(np.diff(firsts, axis=0)).max(axis=1) > 1e-2)  # re-drawn at each block
+            if t[0] == 0:
+                starts.append(eps[0])
+            if len(t) >= HOLD:  # the noise is held, the action is not: the mean follows the observation
+                assert np.ptp(mean[:HOLD], axis=0).max() > 1e-4
+            want = torch.distributions.Normal(torch.as_tensor(mean), torch.as_tensor(np.exp(log_std))).log_prob(
+                torch.as_tensor(a)).sum(-1).numpy()
+            np.testing.assert_allclose(logp, want, rtol=1e-5, atol=1e-4)
+        draws = np.array(draws)  # >= 25 draws x 6 dims of a standard normal (not eps = 0, not the raw std)
+        assert len(draws) >= 25 and abs(draws.mean()) < 0.3 and 0.8 < draws.std() < 1.2
+        starts = np.array(starts)  # every episode start (both slots) draws its own noise
+        assert len(starts) >= 4 and min(np.abs(starts[i] - starts[j]).max() for i in range(len(starts))
+                                        for j in range(i)) > 1e-2
+        for t, a, mean, *_ in _steps(runner.sample(num_timesteps=2 * 20, explore=False)).values():
+            np.testing.assert_allclose(a, mean, atol=1e-6)  # evaluation: the mean, no noise
+    finally:
+        runner.stop()
+
+    def first_draws(r):
+        try:
+            return [_eps(s)[0] for s in _steps(r.sample(num_timesteps=2 * 10, explore=True)).values()]
+        finally:
+            r.stop()
+
+    def distance(e):  # to the nearest episode-start noise of the first runner
+        return np.abs(starts - e).max(axis=1).min()
+
+    same, other = first_draws(_runner()), first_draws(_runner(worker_index=1))
+    assert len(same) == len(other) == 2
+    assert all(distance(e) < 1e-4 for e in same)  # same seed and worker index: the same noise
+    assert all(distance(e) > 1e-2 for e in other)  # worker 1: its own noise
+
+
+def test_gsde_keys_map_to_held_noise():
+    """PPO: use_sde/sde_sample_freq -> the held noise (not dropped); SAC keeps dropping them; bad values
+    are refused naming the key."""
+    from agents.config import ConfigError
+    from agents.rllib.config import dropped, exploration
+
+    cfg, _ = load_rllib_config("ppo_residual_plucker")
+    assert exploration(cfg) == {"type": "HeldGaussianNoise", "hold_steps": cfg.hyperparams["sde_sample_freq"]}
+    assert not any("sde" in k for k in dropped(cfg))
+    assert exploration(load_rllib_config("ppo_residual_plucker", ["hyperparams.sde_sample_freq=-1"])[0]) == {
+        "type": "HeldGaussianNoise", "hold_steps": None}
+    assert exploration(load_rllib_config("ppo_residual_plucker", ["hyperparams.use_sde=false"])[0]) is None
+    sac, _ = load_rllib_config("sac_residual_plucker", ["hyperparams.use_sde=true"])
+    assert exploration(sac) is None and "hyperparams.use_sde" in dropped(sac)
+    for bad, key in (("hyperparams.sde_sample_freq=2.5", "sde_sample_freq"), ("hyperparams.use_sde=3", "use_sde")):
+        with pytest.raises(ConfigError, match=key):
+            load_rllib_config("ppo_residual_plucker", [bad])
 
 
 def test_one_ppo_iteration_two_runners_checkpoint_and_evaluation(local_ray, tmp_path):
