@@ -122,7 +122,9 @@ def test_held_noise_on_a_real_env_runner():
         starts = np.array(starts)  # every episode start (both slots) draws its own noise
         assert len(starts) >= 4 and min(np.abs(starts[i] - starts[j]).max() for i in range(len(starts))
                                         for j in range(i)) > 1e-2
-        for t, a, mean, *_ in _steps(runner.sample(num_timesteps=2 * 20, explore=False)).values():
+        # new episodes: RLlib cannot join explore and greedy steps in one episode (the deterministic
+        # distribution's logp has the action's shape, the Gaussian's is a scalar)
+        for t, a, mean, *_ in _steps(runner.sample(num_timesteps=2 * 20, explore=False, force_reset=True)).values():
             np.testing.assert_allclose(a, mean, atol=1e-6)  # evaluation: the mean, no noise
     finally:
         runner.stop()

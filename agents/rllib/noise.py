@@ -83,7 +83,6 @@ class HeldGaussianNoise(ConnectorV2):
         self._rng = np.random.default_rng(np.random.SeedSequence([*entropy, self.worker_index]))
         self._eps: dict[int, np.ndarray] = {}  # env slot -> held standard-normal vector
         self._at: dict[int, tuple[Any, int]] = {}  # env slot -> (episode id, t) of the last draw
-        self.draws = 0  # number of noise vectors drawn (a diagnostic)
 
     def noise(self, slot: int, episode_id, t: int, dim: int) -> np.ndarray:
         """The slot's held ``eps`` for the action at episode timestep ``t`` (re-drawn when due)."""
@@ -93,25 +92,21 @@ class HeldGaussianNoise(ConnectorV2):
         if due and self._at.get(slot) != (episode_id, t):
             self._eps[slot] = self._rng.standard_normal(dim)
             self._at[slot] = (episode_id, t)
-            self.draws += 1
         return self._eps[slot]
 
     def __call__(self, *, rl_module, batch, episodes, explore=None, shared_data=None, **kwargs):
         if not explore or Columns.ACTION_DIST_INPUTS not in batch:
             return batch
         where = {ep.id_: (i, ep.t) for i, ep in enumerate(episodes)}
-        order = iter(range(len(episodes)))  # batch items without episode keys come in env-slot order
 
         def held(items, episode_id, agent_id=None, module_id=None):
             action, logp, inputs = items
             if episode_id is None:
-                slot = next(order)
-                t = episodes[slot].t
-                episode_id = episodes[slot].id_
-            elif episode_id in where:
-                slot, t = where[episode_id]
-            else:  # a slot whose episode ended in the last step: this action goes to the env's autoreset
-                return items  # step and is discarded by the env runner (no episode records it)
+                raise RuntimeError("HeldGaussianNoise needs the batch keyed by episode id (RLlib's default "
+                                   "env-to-module and module-to-env connectors)")
+            if episode_id not in where:  # a slot whose episode ended in the last step: this action goes to
+                return items  # the env's autoreset step and is discarded by the env runner
+            slot, t = where[episode_id]
             mean, log_std = np.split(np.asarray(inputs, np.float64), 2, axis=-1)
             eps = self.noise(slot, episode_id, t, mean.shape[-1])
             new = (mean + np.exp(log_std) * eps).astype(np.asarray(action).dtype)
