@@ -1,0 +1,94 @@
+"""The per-step exploration std (action units) of an SB3 gSDE PPO run and of an RLlib held-noise PPO run.
+
+    python -m agents.rllib.exploration_std --sb3 runs/sb3_ppo_seed0 --rllib runs/rllib_ppo_seed0 [--steps 400]
+
+SB3's gSDE samples ``a = mu(s) + latent(s) @ W`` with ``W_jk ~ N(0, exp(log_std_jk)^2)`` held, so its
+per-step std is ``sqrt(sum_j latent_j(s)^2 exp(2 log_std_jk))`` (``distribution.stddev`` of the policy's
+distribution): measured on the observations of a zero-action episode of the run's training env (seed 0),
+normalised with the run's VecNormalize (a fresh policy: with the episode's own mean and std), for a fresh
+policy with the run's ``log_std_init``, the run's checkpoints and its final model. The RLlib held noise
+(:mod:`agents.rllib.noise`) has the state-independent std ``exp(log_std)`` of the module, read from each
+checkpoint. Prints a Markdown table (one row per model: the std per action dim and their mean).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+
+def zero_action_obs(cfg, steps: int) -> np.ndarray:
+    from ..runs import make_single_env
+
+    env = make_single_env(cfg.env_id, cfg.env_kwargs, monitor=False)
+    try:
+        obs, _ = env.reset(seed=0)
+        out = []
+        for _ in range(steps):
+            out.append(obs)
+            obs, *_ = env.step(np.zeros(env.action_space.shape, np.float32))
+    finally:
+        env.close()
+    return np.asarray(out, np.float32)
+
+
+def sb3_rows(run_dir: Path, steps: int) -> list[tuple[str, np.ndarray]]:
+    import torch
+    from stable_baselines3 import PPO
+
+    from ..runs import load_run, load_run_config, make_single_env
+
+    cfg = load_run_config(run_dir)
+    raw = zero_action_obs(cfg, steps)
+    env = make_single_env(cfg.env_id, cfg.env_kwargs, monitor=False)
+    pk = dict(cfg.policy_kwargs)
+    fresh = PPO("MlpPolicy", env, use_sde=True, seed=0, policy_kwargs=dict(
+        net_arch=pk.get("net_arch"), activation_fn=torch.nn.Tanh, log_std_init=float(pk.get("log_std_init", 0.0))))
+    env.close()
+    models = [("SB3 gSDE, fresh policy", fresh, None)]
+    for ck in sorted((run_dir / "checkpoints").glob("model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])):
+        m, vn, _ = load_run(run_dir, str(ck))
+        models.append((f"SB3 gSDE, {ck.stem.split('_')[1]} steps", m, vn))
+    m, vn, _ = load_run(run_dir, "final")
+    models.append(("SB3 gSDE, final", m, vn))
+    rows = []
+    for name, model, vn in models:
+        obs = vn.normalize_obs(raw) if vn is not None else np.clip(
+            (raw - raw.mean(0)) / (raw.std(0) + 1e-8), -10, 10).astype(np.float32)
+        with torch.no_grad():
+            std = model.policy.get_distribution(torch.as_tensor(obs)).distribution.stddev.numpy()
+        rows.append((name, std.mean(axis=0)))
+    return rows
+
+
+def rllib_rows(run_dir: Path) -> list[tuple[str, np.ndarray]]:
+    from .checkpoint import CHECKPOINT_DIR, CHECKPOINTS_DIR, RLlibPolicy
+
+    cks = sorted((run_dir / CHECKPOINTS_DIR).glob("checkpoint_*"), key=lambda p: int(p.name.split("_")[1]))
+    rows = []
+    for name, path in [*[(f"RLlib held noise, {p.name.split('_')[1]} steps", p) for p in cks],
+                       ("RLlib held noise, final", run_dir / CHECKPOINT_DIR)]:
+        log_std = RLlibPolicy.from_checkpoint(path).module.pi.log_std.detach().numpy()
+        rows.append((name, np.exp(log_std)))
+    return rows
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--sb3", type=Path, help="an SB3 PPO run directory trained with use_sde")
+    p.add_argument("--rllib", type=Path, help="an RLlib PPO run directory (agents.rllib.train)")
+    p.add_argument("--steps", type=int, default=400, help="env steps of the zero-action episode (default 400)")
+    args = p.parse_args(argv)
+    if args.steps < 1:
+        p.error(f"--steps must be >= 1, got {args.steps}")
+    rows = (sb3_rows(args.sb3, args.steps) if args.sb3 else []) + (rllib_rows(args.rllib) if args.rllib else [])
+    print("| policy | per-step std per action dim | mean |\n|---|---|---:|")
+    for name, std in rows:
+        print(f"| {name} | {' '.join(f'{x:.3f}' for x in std)} | {std.mean():.3f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
