@@ -9,8 +9,8 @@ off before the rest is parsed by :func:`agents.config.parse_config`.
 
 The name mapping (the table in docs/ray.md) is :data:`PPO_NAMES` / :data:`SAC_NAMES`; PPO's gSDE keys
 (``use_sde``, ``sde_sample_freq``) become the held exploration noise of :mod:`agents.rllib.noise`
-(:func:`exploration`); keys with no RLlib
-counterpart are either dropped with a note (:data:`DROPPED`, e.g. gSDE for SAC) or refused with a :class:`agents.config.ConfigError` naming the key.
+(:func:`exploration`); keys with no RLlib counterpart are either dropped with a note (:data:`DROPPED`,
+e.g. gSDE for SAC) or refused with a :class:`agents.config.ConfigError` naming the key.
 """
 
 from __future__ import annotations
