@@ -163,6 +163,17 @@ def test_gsde_keys_map_to_held_noise():
             load_rllib_config("ppo_residual_plucker", [bad])
 
 
+def test_stacked_config_is_refused_naming_the_key():
+    """A stacked config (``base_controller``) is refused: RLlib's env runners would train the plain env
+    while ``agents.evaluate`` evaluates the run stacked."""
+    from agents.config import ConfigError
+
+    with pytest.raises(ConfigError, match="base_controller"):
+        load_rllib_config("ppo_residual_stacked")
+    cfg, _ = load_rllib_config("ppo_residual_plucker")
+    assert cfg.base_controller is None
+
+
 def test_one_ppo_iteration_two_runners_checkpoint_and_evaluation(local_ray, tmp_path):
     from agents.evaluate import AgentSpec, evaluate
     from agents.rllib.algo import build_algo_config

@@ -145,6 +145,9 @@ def parse_rllib_config(raw: Mapping) -> tuple[RunConfig, RLlibSection]:
     if cfg.policy not in ("MlpPolicy",):
         raise ConfigError(f"policy: {cfg.policy!r}: the RLlib path maps MlpPolicy only (plucker observations)")
     model_config(cfg)  # name checks
+    if cfg.base_controller is not None:  # the env runners build plain envs (make_rllib_env)
+        raise ConfigError(f"base_controller: {cfg.base_controller!r} (a stacked residual) is trained by agents.train "
+                          "(SB3) only; the RLlib path does not stack a hand-written controller (give none)")
     return cfg, s
 
 
