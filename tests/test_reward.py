@@ -184,6 +184,34 @@ def test_env_accepts_reward_dict_and_rejects_bad_one():
         MEPaMHapticEnv(reward=dict(force_scale_n=-1.0), pose_source="oracle")
 
 
+def test_assigned_reward_config_acts_at_the_next_step():
+    """``env.reward_config = RewardConfig(...)`` after construction: the next steps' reward terms are the
+    first env's (same seed, same actions) scaled by the weight ratios (each term is linear in its weight;
+    relative 1e-12), and a non-RewardConfig is refused naming the attribute."""
+    a_env, b_env = (MEPaMHapticEnv(pose_source="oracle", task="wall", profile="push_into_wall") for _ in range(2))
+    base = a_env.reward_config
+    b_env.reward_config = RewardConfig(w_transparency=3.0 * base.w_transparency, w_action=0.5 * base.w_action,
+                                       force_scale_n=base.force_scale_n, moment_scale_nm=base.moment_scale_nm)
+    a_env.reset(seed=4)
+    b_env.reset(seed=4)
+    rng = np.random.default_rng(4)
+    seen_t = seen_a = False
+    for _ in range(300):
+        act = rng.uniform(-1.0, 1.0, 6).astype(np.float32)
+        _, ra, *_, ia = a_env.step(act)
+        _, rb, *_, ib = b_env.step(act)
+        assert ib["reward_transparency"] == pytest.approx(3.0 * ia["reward_transparency"], rel=1e-12, abs=1e-300)
+        assert ib["reward_action"] == pytest.approx(0.5 * ia["reward_action"], rel=1e-12, abs=1e-300)
+        assert rb == pytest.approx(ib["reward_transparency"] + ib["reward_action"], rel=1e-12, abs=1e-300)
+        seen_t |= ia["reward_transparency"] < 0.0
+        seen_a |= ia["reward_action"] < 0.0
+    assert seen_t and seen_a
+    with pytest.raises(ValueError, match="reward_config"):
+        a_env.reward_config = {"w_action": 1.0}
+    a_env.close()
+    b_env.close()
+
+
 def test_terms_property_any_vectors():
     """Property (hypothesis, derandomized so runs are reproducible): the terms equal the hand formula
     for any finite wrenches, actions and positive configs (relative 1e-12: a few squares summed)."""

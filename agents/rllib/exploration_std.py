@@ -22,7 +22,7 @@ import numpy as np
 def zero_action_obs(cfg, steps: int) -> np.ndarray:
     from ..runs import make_single_env
 
-    env = make_single_env(cfg.env_id, cfg.env_kwargs, monitor=False)
+    env = make_single_env(cfg.env_id, cfg.env_kwargs, monitor=False, base_controller=cfg.base_controller)
     try:
         obs, _ = env.reset(seed=0)
         out = []
@@ -42,10 +42,8 @@ def sb3_rows(run_dir: Path, steps: int) -> list[tuple[str, np.ndarray]]:
 
     cfg = load_run_config(run_dir)
     raw = zero_action_obs(cfg, steps)
-    env = make_single_env(cfg.env_id, cfg.env_kwargs, monitor=False)
-    pk = dict(cfg.policy_kwargs)
-    fresh = PPO("MlpPolicy", env, use_sde=True, seed=0, policy_kwargs=dict(
-        net_arch=pk.get("net_arch"), activation_fn=torch.nn.Tanh, log_std_init=float(pk.get("log_std_init", 0.0))))
+    env = make_single_env(cfg.env_id, cfg.env_kwargs, monitor=False, base_controller=cfg.base_controller)
+    fresh = PPO(cfg.policy, env, use_sde=True, seed=0, policy_kwargs=cfg.sb3_policy_kwargs())
     env.close()
     models = [("SB3 gSDE, fresh policy", fresh, None)]
     for ck in sorted((run_dir / "checkpoints").glob("model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])):

@@ -297,8 +297,6 @@ class MEPaMHapticEnv(gym.Env):
         self._cos_max_tilt = math.cos(max_tilt_rad)
         self._radius_m = float(workspace_radius_m)
         self._condition_steps = int(condition_check_steps)
-        rc = self.reward_config
-        self._reward_weights = (rc.w_transparency, rc.w_action, rc.force_scale_n, rc.moment_scale_nm)
         self._names = ("", "")
         self._last_action = np.zeros(6)
         self._action = np.zeros(6)
@@ -317,6 +315,18 @@ class MEPaMHapticEnv(gym.Env):
         self._venv, self._venv_kernel = None, _PYTHON_VENV
         self._t = 0.0
         self._steps = 0
+
+    @property
+    def reward_config(self) -> RewardConfig:
+        """The reward's weights and scales; assigning a new :class:`RewardConfig` takes effect at the next step."""
+        return self._reward_config
+
+    @reward_config.setter
+    def reward_config(self, rc: RewardConfig) -> None:
+        if not isinstance(rc, RewardConfig):
+            raise ValueError(f"reward_config must be a RewardConfig, got {type(rc).__name__}")
+        self._reward_config = rc
+        self._reward_weights = (rc.w_transparency, rc.w_action, rc.force_scale_n, rc.moment_scale_nm)
 
     @property
     def physics(self) -> Physics:

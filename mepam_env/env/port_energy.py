@@ -113,8 +113,7 @@ class UserPortEnergy:
 
     def energies_j(self) -> tuple[float, float]:
         """``(energy_j, created_j)`` in one call (J; the info dict's two entries)."""
-        e, m = self.totals[:2].tolist()
-        return e, (-m if m < 0.0 else 0.0)
+        return self.energy_j, self.created_j
 
     def sample_python(self, sample12: np.ndarray) -> None:
         """:meth:`sample` in numpy (the reference path of ``tests/test_step_equivalence.py``)."""
