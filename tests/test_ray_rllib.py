@@ -17,7 +17,7 @@ import pytest
 ray = pytest.importorskip("ray")
 
 from agents.rllib.checkpoint import CHECKPOINT_DIR, RLlibPolicy, is_rllib_run  # noqa: E402
-from agents.rllib.config import load_rllib_config, rllib_training  # noqa: E402
+from agents.rllib.config import held_noise_log_std, load_rllib_config, rllib_training  # noqa: E402
 
 N_STEPS, N_ENVS = 128, 2  # one iteration: train batch 256 env steps, 128 from each of the 2 env runners
 SMOKE = [f"hyperparams.n_steps={N_STEPS}", f"n_envs={N_ENVS}", "hyperparams.batch_size=128",
@@ -47,6 +47,34 @@ def test_mapping_of_the_shipped_ppo_config():
     assert t["lr"] == [[0, 3e-4], [cfg.total_timesteps, 0.0]]
     assert t["use_kl_loss"] is False and math.isinf(t["vf_clip_param"])
     assert sec.runners(cfg) == cfg.n_envs
+
+
+def test_held_noise_starts_at_gsde_per_step_std():
+    """With ``use_sde`` the held noise's initial std is SB3's gSDE per-step std for the same config and seed:
+    gSDE (full_std) draws ``latent(s) @ W`` with ``W_jk ~ N(0, sigma^2)``, ``sigma = exp(log_std_init)``, so its
+    std per action dim is ``sqrt(sigma^2 |latent(s)|^2 + 1e-6)`` (SB3's ``epsilon`` in the variance); recomputed here from the fresh policy's latent features
+    (not SB3's distribution), averaged over the zero-action episode's states. ``rllib.held_noise_std:
+    log_std_init`` keeps the scalar; a bad value is refused naming the key."""
+    import torch
+
+    from agents.config import ConfigError
+    from agents.rllib.gsde_std import fresh_gsde_policy, self_normalised, zero_action_obs
+
+    cfg, sec = load_rllib_config("ppo_residual_plucker")
+    got = np.exp(held_noise_log_std(cfg, sec))
+    policy = fresh_gsde_policy(cfg, cfg.seed).policy
+    obs = torch.as_tensor(self_normalised(zero_action_obs(cfg, 400)))
+    with torch.no_grad():
+        latent = policy.mlp_extractor.forward_actor(policy.extract_features(obs, policy.pi_features_extractor))
+    sigma = math.exp(cfg.policy_kwargs["log_std_init"])
+    lat = latent.numpy().astype(np.float64)
+    want = np.sqrt(sigma ** 2 * (lat ** 2).sum(axis=1) + 1e-6).mean()
+    assert got.shape == (6,)
+    np.testing.assert_allclose(got, want, rtol=1e-6)  # float32 network, 64 features
+    cfg_raw, sec_raw = load_rllib_config("ppo_residual_plucker", ["rllib.held_noise_std=log_std_init"])
+    assert held_noise_log_std(cfg_raw, sec_raw) is None
+    with pytest.raises(ConfigError, match="rllib.held_noise_std"):
+        load_rllib_config("ppo_residual_plucker", ["rllib.held_noise_std=big"])
 
 
 HOLD = 8  # noise held for 8 env steps; episodes of 50 steps (0.05 s at 1 kHz): 6 full blocks + 2 steps
@@ -185,8 +213,9 @@ def test_one_ppo_iteration_two_runners_checkpoint_and_evaluation(local_ray, tmp_
     try:
         assert algo.env_runner_group.num_remote_env_runners() == 2
         module = algo.get_module()
-        # SB3's start: log std = policy_kwargs.log_std_init, near-zero mean (output layer x 0.01, zero bias)
-        np.testing.assert_allclose(module.pi.log_std.detach().numpy(), cfg.policy_kwargs["log_std_init"])
+        # SB3's start: log std = gSDE's initial per-step std (rllib.held_noise_std: gsde), near-zero mean
+        # (output layer x 0.01, zero bias)
+        np.testing.assert_allclose(module.pi.log_std.detach().numpy(), held_noise_log_std(cfg, sec), rtol=1e-6)
         result = algo.train()
         er = result["env_runners"]
         assert er["num_env_steps_sampled"] == N_STEPS * N_ENVS

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from ..config import RunConfig
 from .callbacks import MEPaMCallback
-from .config import ENV_NAME, RLlibSection, env_config, exploration, make_rllib_env, model_config, rllib_training
+from .config import (ENV_NAME, RLlibSection, env_config, exploration, held_noise_log_std, make_rllib_env, model_config,
+                     rllib_training)
 
 
 SAMPLE_TIMEOUT_S = 3600.0
@@ -64,6 +65,9 @@ def build_algo_config(cfg: RunConfig, section: RLlibSection):
     conf = conf.env_runners(**runner_kw)
     mc = model_config(cfg)
     extra = {k: mc.pop(k) for k in [k for k in mc if k.startswith("_")]}  # read by MEPaMCallback
+    held = held_noise_log_std(cfg, section)
+    if held is not None:  # the held noise starts at gSDE's per-step std (rllib.held_noise_std: gsde)
+        extra["_log_std_init"] = held
     conf = conf.training(**rllib_training(cfg, section))
     conf = conf.rl_module(model_config={**vars(DefaultModelConfig(**mc)), **extra})
     conf = conf.resources(num_cpus_for_main_process=section.num_cpus_for_main_process)

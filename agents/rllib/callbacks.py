@@ -46,9 +46,9 @@ def rmse_from_result(result: dict) -> tuple[float, float] | None:
     return math.sqrt(er[SUM_KEYS[0]] / n), math.sqrt(er[SUM_KEYS[1]] / n)
 
 
-def init_policy_head(learner, log_std_init: float | None = None, output_scale: float | None = None) -> float:
+def init_policy_head(learner, log_std_init=None, output_scale: float | None = None) -> float:
     """SB3's start of a PPO policy on the learner's module: the state-independent log std set to
-    ``log_std_init`` (RLlib starts it at 0) and the mean's output layer scaled by ``output_scale`` with a zero
+    ``log_std_init`` (a scalar or one value per action dim; RLlib starts it at 0) and the mean's output layer scaled by ``output_scale`` with a zero
     bias (SB3's orthogonal init gives that layer gain 0.01: a residual policy starts near a zero action;
     RLlib's default init gives means of ~0.3). Returns the mean log std."""
     import torch
@@ -56,7 +56,8 @@ def init_policy_head(learner, log_std_init: float | None = None, output_scale: f
     module = learner.module["default_policy"]
     with torch.no_grad():
         if log_std_init is not None:
-            module.pi.log_std.fill_(float(log_std_init))  # FreeLogStdMLPHead's parameter
+            module.pi.log_std.copy_(torch.as_tensor(log_std_init, dtype=module.pi.log_std.dtype).expand_as(
+                module.pi.log_std))  # FreeLogStdMLPHead's parameter
         if output_scale is not None:
             last = [m for m in module.pi.net.modules() if isinstance(m, torch.nn.Linear)][-1]
             last.weight.mul_(float(output_scale))
@@ -66,7 +67,8 @@ def init_policy_head(learner, log_std_init: float | None = None, output_scale: f
 
 class MEPaMCallback(RLlibCallback):
     """RMSE metrics (module docstring); on algorithm init, :func:`init_policy_head` with the model config's
-    ``_log_std_init`` (from ``policy_kwargs.log_std_init``) and ``_pi_output_scale`` entries, then the
+    ``_log_std_init`` (``policy_kwargs.log_std_init``, or gSDE's measured per-step std:
+    :func:`agents.rllib.config.held_noise_log_std`) and ``_pi_output_scale`` entries, then the
     weights are sent to the env runners."""
 
     def on_algorithm_init(self, *, algorithm, metrics_logger=None, **kwargs) -> None:

@@ -16,9 +16,12 @@ e.g. gSDE for SAC) or refused with a :class:`agents.config.ConfigError` naming t
 from __future__ import annotations
 
 import copy
+import json
 import math
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any, Mapping
+
+import numpy as np
 
 from ..config import ConfigError, RunConfig, apply_overrides, load_raw, parse_config
 from ..runs import make_single_env
@@ -69,6 +72,13 @@ DROPPED = {
 }
 """SB3 keys with no RLlib counterpart that are dropped (listed under ``dropped`` in ``rllib.yaml``)."""
 
+HELD_NOISE_STD = {
+    "gsde": "the per-step std SB3's gSDE starts with for the config and seed (measured: "
+            "agents.rllib.gsde_std.gsde_initial_std), as a per-dim log std",
+    "log_std_init": "exp(policy_kwargs.log_std_init) itself (about 4x smaller than gSDE's for the shipped config)",
+}
+"""``rllib.held_noise_std``: where PPO's held exploration noise (``use_sde: true``) takes its initial std."""
+
 ACTIVATIONS = {"tanh": "tanh", "relu": "relu", "elu": "elu", "silu": "silu", "identity": "linear"}
 """``policy_kwargs.activation_fn`` -> ``DefaultModelConfig.fcnet_activation``."""
 
@@ -83,6 +93,7 @@ class RLlibSection:
     num_cpus_for_main_process: float = 1.0  # the driver with the local learner
     rollout_fragment_length: Any = "auto"  # int or "auto" (train batch / all envs)
     training: dict = field(default_factory=dict)  # raw RLlib training() keys, applied last (RLlib's names)
+    held_noise_std: str = "gsde"  # PPO with use_sde: the held noise's initial std (HELD_NOISE_STD)
 
     def runners(self, cfg: RunConfig) -> int:
         return cfg.n_envs if self.num_env_runners is None else self.num_env_runners
@@ -121,6 +132,8 @@ def parse_section(d: Mapping) -> RLlibSection:
         raise ConfigError(f"rllib.rollout_fragment_length must be 'auto' or an integer >= 1, got {r!r}")
     if not isinstance(s.training, Mapping):
         raise ConfigError(f"rllib.training must be a mapping of RLlib training() keys, got {s.training!r}")
+    if s.held_noise_std not in HELD_NOISE_STD:
+        raise ConfigError(f"rllib.held_noise_std must be one of {sorted(HELD_NOISE_STD)}, got {s.held_noise_std!r}")
     return s
 
 
@@ -259,6 +272,28 @@ def exploration(cfg: RunConfig) -> dict | None:
         raise ConfigError(f"hyperparams.sde_sample_freq must be an integer (env steps; <= 0: once per "
                           f"episode), got {freq!r}")
     return {"type": "HeldGaussianNoise", "hold_steps": int(freq) if freq >= 1 else None}
+
+
+def held_noise_log_std(cfg: RunConfig, section: RLlibSection) -> list[float] | None:
+    """The initial per-dim log std of PPO's held exploration noise, or None (no held noise, no
+    ``log_std_init``, or ``rllib.held_noise_std: log_std_init``: the model config's scalar stays).
+
+    SB3's gSDE draws ``a = mu(s) + latent(s) @ W`` with ``W_jk ~ N(0, exp(log_std_init)^2)``: its per-step std
+    is ``exp(log_std_init) * |latent(s)|`` over the policy's last hidden features, state-dependent and, for
+    the shipped config, ~4x ``exp(log_std_init)``. The held noise's std is state-independent, so it starts at
+    gSDE's std averaged over the states of a zero-action episode, measured on the fresh SB3 policy of the
+    same config and seed (a few seconds: an SB3 policy and a 400-step episode)."""
+    if exploration(cfg) is None or "log_std_init" not in cfg.policy_kwargs or section.held_noise_std != "gsde":
+        return None
+    key = json.dumps(cfg.to_dict(), sort_keys=True, default=str)  # once per process (run files, then algo)
+    if key not in _HELD_LOG_STD:
+        from .gsde_std import gsde_initial_std
+
+        _HELD_LOG_STD[key] = [float(v) for v in np.log(gsde_initial_std(cfg))]
+    return list(_HELD_LOG_STD[key])
+
+
+_HELD_LOG_STD: dict[str, list[float]] = {}
 
 
 def dropped(cfg: RunConfig) -> dict[str, str]:

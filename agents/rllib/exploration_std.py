@@ -18,47 +18,22 @@ from pathlib import Path
 
 import numpy as np
 
-
-def zero_action_obs(cfg, steps: int) -> np.ndarray:
-    from ..runs import make_single_env
-
-    env = make_single_env(cfg.env_id, cfg.env_kwargs, monitor=False, base_controller=cfg.base_controller)
-    try:
-        obs, _ = env.reset(seed=0)
-        out = []
-        for _ in range(steps):
-            out.append(obs)
-            obs, *_ = env.step(np.zeros(env.action_space.shape, np.float32))
-    finally:
-        env.close()
-    return np.asarray(out, np.float32)
+from .gsde_std import fresh_gsde_policy, per_step_std, self_normalised, zero_action_obs
 
 
 def sb3_rows(run_dir: Path, steps: int) -> list[tuple[str, np.ndarray]]:
-    import torch
-    from stable_baselines3 import PPO
-
-    from ..runs import load_run, load_run_config, make_single_env
+    from ..runs import load_run, load_run_config
 
     cfg = load_run_config(run_dir)
     raw = zero_action_obs(cfg, steps)
-    env = make_single_env(cfg.env_id, cfg.env_kwargs, monitor=False, base_controller=cfg.base_controller)
-    fresh = PPO(cfg.policy, env, use_sde=True, seed=0, policy_kwargs=cfg.sb3_policy_kwargs())
-    env.close()
-    models = [("SB3 gSDE, fresh policy", fresh, None)]
+    models = [("SB3 gSDE, fresh policy", fresh_gsde_policy(cfg, cfg.seed), None)]
     for ck in sorted((run_dir / "checkpoints").glob("model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])):
         m, vn, _ = load_run(run_dir, str(ck))
         models.append((f"SB3 gSDE, {ck.stem.split('_')[1]} steps", m, vn))
     m, vn, _ = load_run(run_dir, "final")
     models.append(("SB3 gSDE, final", m, vn))
-    rows = []
-    for name, model, vn in models:
-        obs = vn.normalize_obs(raw) if vn is not None else np.clip(
-            (raw - raw.mean(0)) / (raw.std(0) + 1e-8), -10, 10).astype(np.float32)
-        with torch.no_grad():
-            std = model.policy.get_distribution(torch.as_tensor(obs)).distribution.stddev.numpy()
-        rows.append((name, std.mean(axis=0)))
-    return rows
+    return [(name, per_step_std(model, vn.normalize_obs(raw) if vn is not None else self_normalised(raw)))
+            for name, model, vn in models]
 
 
 def rllib_rows(run_dir: Path) -> list[tuple[str, np.ndarray]]:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import math
 import os
 import shlex
 import shutil
@@ -37,7 +38,8 @@ from ..paths import RUNS_DIR_ENV, prog, runs_root, shipped_configs  # noqa: E402
 from ..runs import COMMAND_FILE, CONFIG_FILE, FixedEpisodes, default_run_dir, held_out_episodes, make_single_env  # noqa: E402
 from ..runs import write_summary  # noqa: E402
 from .checkpoint import BEST_CHECKPOINT_DIR, CHECKPOINT_DIR, CHECKPOINTS_DIR, RLLIB_FILE, RLlibPolicy  # noqa: E402
-from .config import RLlibSection, dropped, exploration, parse_rllib_config, rllib_training, to_raw  # noqa: E402
+from .config import (HELD_NOISE_STD, RLlibSection, dropped, exploration, held_noise_log_std, parse_rllib_config,  # noqa: E402
+                     rllib_training, to_raw)
 
 NO_RAY = ("ray is not installed here: the RLlib path has its own virtualenv (make venv-ray, then "
           ".venv-ray/bin/python -m ...; docs/ray.md)")
@@ -87,6 +89,10 @@ def write_run_files(cfg: RunConfig, section: RLlibSection, run_dir: Path, comman
             "num_cpus_for_main_process": section.num_cpus_for_main_process,
             "observation_filter": "MeanStdFilter" if cfg.normalize.enabled and cfg.normalize.norm_obs else None,
             "exploration": exploration(cfg), "dropped": dropped(cfg)}
+    held = held_noise_log_std(cfg, section)
+    if held is not None:
+        info["exploration"].update(initial_log_std=held, initial_std=[float(math.exp(v)) for v in held],
+                                   initial_std_from=HELD_NOISE_STD[section.held_noise_std])
     with open(run_dir / RLLIB_FILE, "w") as f:
         yaml.safe_dump(info, f, sort_keys=False, default_flow_style=None)
     cmd = command if command is not None else " ".join(
