@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import validation as _v
+from . import _gate_kernels as GK
 from ..vision.noise import parse_noise
 
 #: Max-vertex error (m) of one clean closed-form estimate that 99.9 % of the estimates stay under,
@@ -110,34 +111,19 @@ class TrackingGateParams:
         object.__setattr__(self, "enabled", _v.boolean(o, "enabled", self.enabled))
 
 
+def _track_arrays(times_s, vertices) -> tuple[np.ndarray, np.ndarray]:
+    return (np.ascontiguousarray(times_s, dtype=np.float64),
+            np.ascontiguousarray(np.asarray(vertices, dtype=np.float64).reshape(-1, 3, 3)))
+
+
 def best_fit_weights(times_s, t_s: float, p: TrackingGateParams) -> tuple[list[float] | None, float]:
     """Weights of the last ``len(w)`` estimates for the prediction at ``t_s`` (None: hold the last one)
     and the bound (m) of the fit length with the smallest bound (module docstring)."""
-    n = len(times_s)
-    best_bound = math.sqrt(2.0) * p.noise_m + p.max_speed_m_s * max(t_s - times_s[-1], 0.0)
-    best_w: list[float] | None = None
-    for m in range(2, min(n, p.history) + 1):
-        tau = [times_s[j] - t_s for j in range(n - m, n)]
-        mean = sum(tau) / m
-        sxx = sum((x - mean) ** 2 for x in tau)
-        if not sxx > 0.0:
-            continue
-        w = [1.0 / m - mean * (x - mean) / sxx for x in tau]
-        bound = p.noise_m * math.sqrt(1.0 + sum(x * x for x in w)) + \
-            0.5 * p.max_accel_m_s2 * abs(sum(wj * x * x for wj, x in zip(w, tau)))
-        if bound < best_bound:
-            best_bound, best_w = bound, w
-    return best_w, best_bound
-
-
-def _combine(w: list[float] | None, vertices) -> np.ndarray:
-    if w is None:
-        return np.array(vertices[-1], dtype=np.float64)
-    n, m = len(vertices), len(w)
-    pred = w[0] * vertices[n - m]
-    for j in range(1, m):
-        pred = pred + w[j] * vertices[n - m + j]
-    return pred
+    times = np.ascontiguousarray(times_s, dtype=np.float64)
+    w = np.empty(max(p.history, 1))
+    m, bound = GK.fit_bound(times, times.shape[0], float(t_s), p.noise_m, p.max_speed_m_s, p.max_accel_m_s2,
+                            p.history, w)
+    return (None if m == 1 else [float(x) for x in w[:m]]), float(bound)
 
 
 def predict_vertices(times_s, vertices, t_s: float, p: TrackingGateParams) -> tuple[np.ndarray | None, float]:
@@ -145,17 +131,17 @@ def predict_vertices(times_s, vertices, t_s: float, p: TrackingGateParams) -> tu
     (oldest first) and its bound (m); ``(None, inf)`` without estimates."""
     if len(times_s) == 0:
         return None, math.inf
-    w, bound = best_fit_weights(times_s, t_s, p)
-    return _combine(w, vertices), bound
+    times, verts = _track_arrays(times_s, vertices)
+    pred = np.empty((3, 3))
+    bound = GK.predict(times, verts, times.shape[0], float(t_s), p.noise_m, p.max_speed_m_s, p.max_accel_m_s2,
+                       p.history, np.empty(max(p.history, 1)), pred)
+    return pred, float(bound)
 
 
 def max_vertex_distance_m(a: np.ndarray, b: np.ndarray) -> float:
     """max_i |a_i - b_i| over the rows of two (3, 3) vertex arrays (m); NaN if any entry is NaN."""
-    d = a - b
-    s0, s1, s2 = float(d[0] @ d[0]), float(d[1] @ d[1]), float(d[2] @ d[2])
-    if not (s0 == s0 and s1 == s1 and s2 == s2):  # NaN (Python's max would skip it)
-        return math.nan
-    return math.sqrt(max(s0, s1, s2))
+    return float(GK.max_vertex_distance(np.asarray(a, dtype=np.float64).reshape(3, 3),
+                                        np.asarray(b, dtype=np.float64).reshape(3, 3)))
 
 
 class TrackingGate:
@@ -170,43 +156,44 @@ class TrackingGate:
         if params is not None and not isinstance(params, TrackingGateParams):
             raise TypeError(f"params must be a TrackingGateParams or None, got {type(params).__name__}")
         self.params = params or TrackingGateParams()
-        self._t: deque = deque(maxlen=self.params.history)
-        self._x: deque = deque(maxlen=self.params.history)
+        h = self.params.history
+        self._times = np.zeros(h)  # the accepted track, oldest first (_gate_kernels)
+        self._verts = np.zeros((h, 3, 3))
+        self._n = 0
+        self._w = np.empty(h)
+        self._pred = np.empty((3, 3))
         self._rej_t: deque = deque(maxlen=self.params.reacquire_frames)
         self._rej_x: deque = deque(maxlen=self.params.reacquire_frames)
         self.reason = "ok"
         self.innovation_m = 0.0
         self.bound_m = math.inf
         self.n_checked = self.n_rejected = self.n_reacquired = 0
-        self._cache: dict = {}
 
     def reset(self, t_s: float | None = None, vertices: np.ndarray | None = None) -> None:
         """Forget the track; start it from ``vertices`` at ``t_s`` when given (a calibrated start)."""
-        for d in (self._t, self._x, self._rej_t, self._rej_x):
-            d.clear()
+        self._n = 0
+        self._rej_t.clear()
+        self._rej_x.clear()
         self.reason, self.innovation_m, self.bound_m = "ok", 0.0, math.inf
         self.n_checked = self.n_rejected = self.n_reacquired = 0
         if vertices is not None:
             self._accept(float(t_s), vertices)
 
     def _accept(self, t_s: float, vertices: np.ndarray) -> None:
-        self._t.append(t_s)
-        self._x.append(np.array(vertices, dtype=np.float64).reshape(3, 3))  # a copy: callers reuse buffers
-        self._rej_t.clear()
-        self._rej_x.clear()
+        self._n = GK.push(self._times, self._verts, self._n, float(t_s),
+                          np.asarray(vertices, dtype=np.float64).reshape(3, 3))  # copied: callers reuse buffers
+        if self._rej_t:
+            self._rej_t.clear()
+            self._rej_x.clear()
 
     def predict(self, t_s: float) -> tuple[np.ndarray | None, float]:
-        """The track's predicted vertices at ``t_s`` and the bound (m). The fit weights depend only on the
-        frame times relative to ``t_s``: cached per pattern (to 0.1 us), as a camera repeats them."""
-        if not self._t:
+        """The track's predicted vertices at ``t_s`` and the bound (m)."""
+        if self._n == 0:
             return None, math.inf
-        key = tuple(round((tj - t_s) * 1e7) for tj in self._t)
-        hit = self._cache.get(key)
-        if hit is None:
-            hit = best_fit_weights(self._t, t_s, self.params)
-            if len(self._cache) < 512:
-                self._cache[key] = hit
-        return _combine(hit[0], self._x), hit[1]
+        p = self.params
+        bound = GK.predict(self._times, self._verts, self._n, float(t_s), p.noise_m, p.max_speed_m_s,
+                           p.max_accel_m_s2, p.history, self._w, self._pred)
+        return self._pred.copy(), float(bound)
 
     def check(self, t_s: float, vertices: np.ndarray, reference: np.ndarray | None = None) -> bool:
         """Test the estimate ``vertices`` (3, 3) of the frame captured at ``t_s``; ``reference``: the
@@ -228,22 +215,23 @@ class TrackingGate:
             self.reason = "encoders"
             self.n_rejected += 1
             return False
-        if not np.all(np.isfinite(vertices)):  # never accepted, never a re-acquisition candidate
-            self.reason, self.innovation_m, self.bound_m = "jump", math.nan, math.nan
+        v = np.asarray(vertices, dtype=np.float64).reshape(3, 3)
+        innov, bound = GK.innovation(self._times, self._verts, self._n, float(t_s), v, p.noise_m, p.max_speed_m_s,
+                                     p.max_accel_m_s2, p.history, self._w, self._pred)
+        self.innovation_m, self.bound_m = float(innov), float(bound)
+        if innov != innov:  # a non-finite estimate: never accepted, never a re-acquisition candidate
+            self.reason = "jump"
             self.n_rejected += 1
             return False
-        pred, self.bound_m = self.predict(t_s)
-        self.innovation_m = 0.0 if pred is None else max_vertex_distance_m(vertices, pred)
         if self.innovation_m <= self.bound_m:
             self.reason = "ok"
-            self._accept(t_s, vertices)
+            self._accept(t_s, v)
             return True
         self._rej_t.append(t_s)
-        self._rej_x.append(np.array(vertices, dtype=np.float64).reshape(3, 3))
+        self._rej_x.append(v.copy())
         if len(self._rej_t) == p.reacquire_frames and self._consistent():
             rt, rx = list(self._rej_t), list(self._rej_x)
-            self._t.clear()
-            self._x.clear()
+            self._n = 0
             for t, x in zip(rt, rx):
                 self._accept(t, x)
             self.reason = "reacquired"
