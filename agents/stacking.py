@@ -12,15 +12,8 @@ base leaves. The base is reset with the episode (its ``episode_start`` on the fi
 the env's own: a run config's ``base_controller`` key merges them into ``env_kwargs``
 (:func:`agents.config.parse_config`); the wrapper checks that the env was built with them.
 
-The action penalty of the reward is charged on the policy's own action, not on the sum the env
-received: ``reward = reward_transparency - w_action |a_policy|^2`` (the base's action is the controller
-being improved on, not an effort of the policy). Charged on the sum (the env's own ``reward_action``,
-which the wrapper keeps in ``info["reward_action_sent"]``), the penalty's gradient pulls the policy
-toward ``-a_base``, i.e. toward undoing the base where it acts; the session-11 runs of
-docs/learned_residual.md (commit 90f1225) were trained that way.
-
 ``info`` gets ``action_base`` (the base's action) and ``action_stacked`` (what the env received), both
-in the action space's normalised units, and its ``reward_action`` / ``reward`` are the wrapper's.
+in the action space's normalised units.
 
 Selected by the run config's ``base_controller`` key; :func:`agents.runs.make_single_env` applies it
 for training, the eval callback and :mod:`agents.evaluate` alike, so a run is always evaluated on the
@@ -86,13 +79,8 @@ class StackedResidual(gym.Wrapper):
         policy = np.asarray(action, dtype=self.action_space.dtype).reshape(self.action_space.shape)
         base = self.base_action()
         stacked = np.clip(policy + base, self._low, self._high)
-        obs, _, terminated, truncated, info = self.env.step(stacked)
+        obs, reward, terminated, truncated, info = self.env.step(stacked)
         self._obs = obs
-        p = policy.astype(np.float64)
-        ra = -float(self.env.unwrapped.reward_config.w_action) * float(p @ p)
-        info["reward_action_sent"] = info["reward_action"]
-        info["reward_action"] = ra
-        info["reward"] = reward = info["reward_transparency"] + ra
         info["action_base"] = base
         info["action_stacked"] = stacked
         return obs, reward, terminated, truncated, info

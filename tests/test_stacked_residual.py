@@ -1,11 +1,10 @@
 """Stacking (agents.stacking.StackedResidual): the policy's residual on top of a hand-written controller.
 
 * With a zero policy action the stacked env reproduces the base controller driving the plain env
-  (same seeds, two episodes in a row so the base's state must reset with the episode): transparency
-  rewards and felt wrenches equal to float precision, and no action penalty (it is the policy's).
+  (same seeds, two episodes in a row so the base's state must reset with the episode): rewards and
+  felt wrenches equal to float precision.
 * A policy action adds as a residual: the plain env driven by clip(a_policy + a_base, -1, 1), computed
-  here from a separate controller instance, gives the same episode; the reward is the plain env's
-  transparency term minus w_action |a_policy|^2 (the penalty on the policy's action, not on the sum).
+  here from a separate controller instance, gives the same episode.
 * The config key merges the base's env kwargs and refuses conflicts; training, the eval callback and
   agents.evaluate all build the stacked env, and a run whose policy outputs exactly zero evaluates
   equal to ``--compare tdpc+handwritten`` (the base alone).
@@ -35,7 +34,7 @@ def _roll_plain(policy_actions=None):
     """The plain env driven by the base controller (+ the given policy actions, clipped here)."""
     env = make_env(ENV_ID, **KW)
     ctrl = make_controller(BASE, env)
-    out = {"r": [], "felt": [], "sent": [], "base": [], "rt": [], "ra": []}
+    out = {"r": [], "felt": [], "sent": [], "base": []}
     for e, seed in enumerate(SEEDS):
         obs, _ = env.reset(seed=seed)
         start, t, done = True, 0, False
@@ -46,8 +45,6 @@ def _roll_plain(policy_actions=None):
                 policy_actions[e][t].astype(np.float64) + base.astype(np.float64), -1.0, 1.0).astype(np.float32)
             obs, r, term, trunc, info = env.step(sent)
             out["r"].append(r)
-            out["rt"].append(info["reward_transparency"])
-            out["ra"].append(info["reward_action"])
             out["felt"].append(info["wrench_felt"].copy())
             out["sent"].append(sent)
             out["base"].append(base)
@@ -59,7 +56,7 @@ def _roll_plain(policy_actions=None):
 
 def _roll_stacked(policy_actions=None):
     env = StackedResidual(make_env(ENV_ID, **KW), BASE)
-    out = {"r": [], "felt": [], "sent": [], "base": [], "rt": [], "ra": []}
+    out = {"r": [], "felt": [], "sent": [], "base": []}
     for e, seed in enumerate(SEEDS):
         env.reset(seed=seed)
         t, done = 0, False
@@ -67,8 +64,6 @@ def _roll_stacked(policy_actions=None):
             a = np.zeros(6, np.float32) if policy_actions is None else policy_actions[e][t]
             _, r, term, trunc, info = env.step(a)
             out["r"].append(r)
-            out["rt"].append(info["reward_transparency"])
-            out["ra"].append(info["reward_action_sent"])
             out["felt"].append(info["wrench_felt"].copy())
             out["sent"].append(info["action_stacked"])
             out["base"].append(info["action_base"])
@@ -89,10 +84,7 @@ def test_zero_policy_reproduces_the_base_controller(zero_runs):
     # the base really acts (else this test could not tell a dropped base action from a kept one)
     assert np.max(np.abs(plain["base"][:, :3])) > 0.05
     np.testing.assert_array_equal(stacked["base"], plain["base"])
-    np.testing.assert_allclose(stacked["rt"], plain["rt"], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(stacked["ra"], plain["ra"], rtol=0, atol=1e-12)  # the env's, on the sent action
-    assert np.max(np.abs(plain["ra"])) > 1e-5  # the base's action would have been charged
-    np.testing.assert_allclose(stacked["r"], plain["rt"], rtol=0, atol=1e-12)  # a zero policy pays nothing
+    np.testing.assert_allclose(stacked["r"], plain["r"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(stacked["felt"], plain["felt"], rtol=0, atol=1e-12)
 
 
@@ -105,11 +97,7 @@ def test_policy_action_adds_as_residual(zero_runs):
     plain, stacked = _roll_plain(acts), _roll_stacked(acts)
     assert np.any(np.abs(np.concatenate(acts) + plain["base"]) > 1.0)
     np.testing.assert_array_equal(stacked["sent"], plain["sent"])
-    probe = make_env(ENV_ID, **KW)
-    w = probe.unwrapped.reward_config.w_action
-    probe.close()
-    a = np.concatenate(acts).astype(np.float64)
-    np.testing.assert_allclose(stacked["r"], plain["rt"] - w * (a * a).sum(axis=1), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(stacked["r"], plain["r"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(stacked["felt"], plain["felt"], rtol=0, atol=1e-12)
     # and the policy's residual changed the episode (the rendered force), i.e. it was not dropped
     assert np.max(np.abs(stacked["felt"] - plain0["felt"])) > 1e-3
