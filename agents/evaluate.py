@@ -163,10 +163,11 @@ def eval_env_kwargs(base: dict, profile: str | None = None, pose_source: str | N
 
 
 def evaluate(spec: AgentSpec, profiles: Sequence[str] | None = None, episodes: int = 5, seed: int = 1000,
-             pose_source: str | None = "vision", noise: Any = None,
+             pose_source: str | None = None, noise: Any = None,
              episode_length_s: float | None = EVAL_EPISODE_LENGTH_S, deterministic: bool = True,
              env_kwargs: dict | None = None, progress: bool = False) -> dict[str, list[EpisodeResult]]:
-    """Episodes per profile: ``{profile: [EpisodeResult, ...]}`` (profiles default: held-out set)."""
+    """Episodes per profile: ``{profile: [EpisodeResult, ...]}`` (profiles default: held-out set;
+    ``pose_source`` / ``noise`` None: the run's own, as the CLI's defaults)."""
     profiles = list(profiles) if profiles else list(held_out_profiles())
     out: dict[str, list[EpisodeResult]] = {}
     for p in profiles:
@@ -215,10 +216,11 @@ def markdown_table(summaries: dict[str, dict], compare: dict[str, dict] | None =
     return "\n".join(lines)
 
 
-def record_video(spec: AgentSpec, path: str | Path, profile: str, seed: int, pose_source: str | None = "vision",
+def record_video(spec: AgentSpec, path: str | Path, profile: str, seed: int, pose_source: str | None = None,
                  episode_length_s: float | None = EVAL_EPISODE_LENGTH_S, env_kwargs: dict | None = None,
                  deterministic: bool = True, fps: int = 50, size: tuple[int, int] = (480, 360)) -> Path:
-    """MP4 of one episode: outside view | leg camera, side by side, subsampled to ~``fps``."""
+    """MP4 of one episode: outside view | leg camera, side by side, subsampled to ~``fps`` (``pose_source``
+    None: the run's own)."""
     kw = eval_env_kwargs(spec.env_kwargs, profile, pose_source, None, episode_length_s, env_kwargs)
     kw.update(render_mode="rgb_array", render_size=tuple(size))
     env = make_single_env(spec.env_id, kw, monitor=False, base_controller=spec.base_controller)

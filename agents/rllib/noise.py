@@ -51,7 +51,7 @@ _RUNNER_SEEDS: dict[int, tuple[int | None, int]] = {}
 
 def record_runner_seed(env: Any, seed: int | None, worker_index: int | None) -> None:
     """Called by the callback's ``on_environment_created``: the seed of the runner that owns ``env``."""
-    _RUNNER_SEEDS[id(env)] = (seed, int(worker_index or 0))
+    _RUNNER_SEEDS[id(getattr(env, "unwrapped", env))] = (seed, int(worker_index or 0))  # the factory's key
 
 
 def gaussian_logp(action: np.ndarray, mean: np.ndarray, log_std: np.ndarray) -> float:

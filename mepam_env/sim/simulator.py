@@ -99,11 +99,7 @@ class MEPaMSim:
         contiguous = np.array_equal(ids, np.arange(ids[0], ids[0] + 6))
         self._ctrl = d.ctrl[int(ids[0]):int(ids[0]) + 6] if contiguous else np.zeros(6)
         self._ctrl_scatter = None if contiguous else ids
-        self._views = {
-            "xfrc": d.xfrc_applied[self._hand_body], "hand_pos": d.xpos[self._hand_body],
-            "hand_quat": d.xquat[self._hand_body], "anchor_pos": d.mocap_pos[self._anchor_mocap],
-            "anchor_quat": d.mocap_quat[self._anchor_mocap],
-        }
+        self._anchor_pos = d.mocap_pos[self._anchor_mocap]  # a view: hand_anchor_buffers
         self._renderers: dict[tuple[int, int, int], mujoco.Renderer] = {}
         self._scene_options: dict[tuple[bool, int | None], mujoco.MjvOption] = {}
         self._leg_groups: dict[tuple, int] = {}
@@ -312,7 +308,7 @@ class MEPaMSim:
     def hand_anchor_buffers(self) -> tuple[np.ndarray, np.ndarray]:
         """``(position (3,) m, twist (6,): omega rad/s then v m/s)`` of the mocap anchor, F0: the arrays
         :meth:`set_hand_anchor` writes (a view into ``MjData`` and the held twist; they never move)."""
-        return self._views["anchor_pos"], self._anchor_vel
+        return self._anchor_pos, self._anchor_vel
 
     def set_hand_anchor(self, position, rotation=None, velocity=None, angular_velocity=None) -> None:
         """Move the mocap anchor the arm spring pulls the hand toward (F0; m, 3x3, m/s, rad/s).
@@ -337,9 +333,9 @@ class MEPaMSim:
     def hand(self, h: HandParams) -> None:
         self._hand = h
         self._uses_arm = h.uses_arm
-        self._weight_n = h.hand_mass_kg * self.params.gravity_m_s2 if h.support_weight else 0.0
+        weight_n = h.hand_mass_kg * self.params.gravity_m_s2 if h.support_weight else 0.0
         g = _kernels.HAND_GAINS
-        self._hand_state[g:g + 5] = (self._weight_n, h.arm_stiffness_n_per_m, h.arm_damping_ns_per_m,
+        self._hand_state[g:g + 5] = (weight_n, h.arm_stiffness_n_per_m, h.arm_damping_ns_per_m,
                                      h.arm_rot_stiffness_nm_per_rad, h.arm_rot_damping_nms_per_rad)
         self._hand_state[_kernels.HAND_VEL:_kernels.HAND_VEL + 6] = 0.0
 
