@@ -48,9 +48,10 @@ def rmse_from_result(result: dict) -> tuple[float, float] | None:
 
 def init_policy_head(learner, log_std_init=None, output_scale: float | None = None) -> float:
     """SB3's start of a PPO policy on the learner's module: the state-independent log std set to
-    ``log_std_init`` (a scalar or one value per action dim; RLlib starts it at 0) and the mean's output layer scaled by ``output_scale`` with a zero
-    bias (SB3's orthogonal init gives that layer gain 0.01: a residual policy starts near a zero action;
-    RLlib's default init gives means of ~0.3). Returns the mean log std."""
+    ``log_std_init`` (a scalar or one value per action dim; RLlib starts it at 0) and the mean's output
+    layer scaled by ``output_scale`` with a zero bias (SB3's orthogonal init gives that layer gain 0.01: a
+    residual policy starts near a zero action; RLlib's default init gives means of ~0.3). Returns the mean
+    log std."""
     import torch
 
     module = learner.module["default_policy"]

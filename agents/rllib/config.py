@@ -279,8 +279,8 @@ def held_noise_log_std(cfg: RunConfig, section: RLlibSection) -> list[float] | N
     ``log_std_init``, or ``rllib.held_noise_std: log_std_init``: the model config's scalar stays).
 
     SB3's gSDE draws ``a = mu(s) + latent(s) @ W`` with ``W_jk ~ N(0, exp(log_std_init)^2)``: its per-step std
-    is ``exp(log_std_init) * |latent(s)|`` over the policy's last hidden features, state-dependent and, for
-    the shipped config, ~4x ``exp(log_std_init)``. The held noise's std is state-independent, so it starts at
+    is ``sqrt(exp(2 log_std_init) |latent(s)|^2 + 1e-6)`` over the policy's last hidden features (SB3's
+    epsilon in the variance), state-dependent and, for the shipped config, ~4x ``exp(log_std_init)``. The held noise's std is state-independent, so it starts at
     gSDE's std averaged over the states of a zero-action episode, measured on the fresh SB3 policy of the
     same config and seed (a few seconds: an SB3 policy and a 400-step episode)."""
     if exploration(cfg) is None or "log_std_init" not in cfg.policy_kwargs or section.held_noise_std != "gsde":

@@ -38,8 +38,8 @@ from ..paths import RUNS_DIR_ENV, prog, runs_root, shipped_configs  # noqa: E402
 from ..runs import COMMAND_FILE, CONFIG_FILE, FixedEpisodes, default_run_dir, held_out_episodes, make_single_env  # noqa: E402
 from ..runs import write_summary  # noqa: E402
 from .checkpoint import BEST_CHECKPOINT_DIR, CHECKPOINT_DIR, CHECKPOINTS_DIR, RLLIB_FILE, RLlibPolicy  # noqa: E402
-from .config import (HELD_NOISE_STD, RLlibSection, dropped, exploration, held_noise_log_std, parse_rllib_config,  # noqa: E402
-                     rllib_training, to_raw)
+from .config import (HELD_NOISE_STD, RLlibSection, dropped, exploration, held_noise_log_std,  # noqa: E402
+                     parse_rllib_config, rllib_training, to_raw)
 
 NO_RAY = ("ray is not installed here: the RLlib path has its own virtualenv (make venv-ray, then "
           ".venv-ray/bin/python -m ...; docs/ray.md)")
