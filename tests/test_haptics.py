@@ -335,7 +335,8 @@ def test_bad_parameters_raise_value_error_naming_field(make, field):
 # --------------------------------------------------------------- profiles ---
 def test_profile_registry():
     assert set(list_profiles()) == {"constant", "step", "ramp", "sine", "chirp", "pulse_train",
-                                    "band_limited_random", "push_into_wall", "follow_path", "paper"}
+                                    "band_limited_random", "push_into_wall", "follow_path", "paper",
+                                    "light_contact", "tapping"}
     assert set(PROFILES) == set(list_profiles())
     for name in list_profiles():
         cmd = make_profile(name, rng=np.random.default_rng(0)).command(0.25)
@@ -435,6 +436,46 @@ def test_band_limited_random_seeding():
     # moment RMS does not change the force realisation
     e = BandLimitedRandom(rng=np.random.default_rng(1), rms_moment_nm=0.1, **kw)
     assert np.array_equal(band_samples(e)[:, :3], xa[:, :3])
+
+
+def test_drawn_training_profiles_cover_their_ranges_and_replay_by_seed():
+    """light_contact / tapping: each draw is a Step / Sine with parameters inside the documented
+    ranges (checked on the waveform itself, not the stored parameters); the draws fill the ranges
+    (uniform: min/max within 5 % of the ends over 400 draws, P(miss) ~ 2 x 0.95^400 ~ 1e-9); the same
+    seed replays the same waveform; unknown ranges are refused naming the field."""
+    t = np.arange(0.0, 2.0, 1e-3)
+    levels, onsets, amps, freqs = [], [], [], []
+    rng = np.random.default_rng(11)
+    for _ in range(400):
+        lc = make_profile("light_contact", rng=rng)
+        fz = np.array([lc.command(x).force_n for x in t])
+        assert np.all(fz[:, :2] == 0.0) and np.all(fz[:, 2] <= 0.0)  # straight down, into the wall
+        on = np.flatnonzero(fz[:, 2])
+        levels.append(-fz[on[0], 2])
+        onsets.append(t[on[0]])
+        assert np.all(fz[on[0]:, 2] == fz[on[0], 2]) and on[0] + len(on) == len(t)  # a held step
+        tp = make_profile("tapping", rng=rng)
+        z = np.array([tp.command(x).force_n[2] for x in t])
+        amps.append(np.abs(z).max())
+        k = np.flatnonzero(np.diff(np.signbit(z)))  # sign changes: 2 f per second
+        freqs.append(len(k) / 2.0 / 2.0)
+    levels, onsets = np.array(levels), np.array(onsets)
+    assert levels.min() >= 0.3 and levels.max() <= 1.5 and levels.min() < 0.36 and levels.max() > 1.44
+    assert onsets.min() >= 0.0 and onsets.max() <= 0.5 + 1e-3 and onsets.min() < 0.03 and onsets.max() > 0.47
+    amps, freqs = np.array(amps), np.array(freqs)
+    assert amps.max() <= 1.5 and amps.min() >= 0.5 * np.cos(np.pi * 4.0 * 1e-3)  # sampled peak of the sine
+    fast = freqs[freqs > 1.0]  # zero crossings count the frequency to 0.5 Hz over 2 s; above 1 Hz within
+    assert fast.max() <= 4.0 + 0.5 and np.mean(freqs < 1.0) > 0.2  # log-uniform 0.5-4 Hz: P(f < 1) = 1/3
+    a = make_profile("tapping", rng=np.random.default_rng(3))
+    b = make_profile("tapping", rng=np.random.default_rng(3))
+    assert [a.command(x).force_n[2] for x in t[::50]] == [b.command(x).force_n[2] for x in t[::50]]
+    with pytest.raises(RuntimeError):
+        make_profile("light_contact").command(0.0)
+    for name, field, bad in (("light_contact", "force_range_n", (1.0, 0.5)),
+                             ("light_contact", "onset_range_s", (-1.0, 0.5)),
+                             ("tapping", "frequency_range_hz", (0.0, 4.0)), ("tapping", "amplitude_range_n", 3.0)):
+        with pytest.raises(ValueError, match=field):
+            make_profile(name, **{field: bad})
 
 
 def test_follow_path_circle_and_line():

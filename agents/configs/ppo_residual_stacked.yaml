@@ -20,6 +20,10 @@
 #   at 0.25 N it is clipped on 33 % (chirp 0.532 N): too small.
 # * residual_moment_nm 0.005 (was 0.02): the base has no moment action and its moment error is
 #   ~4 mN m; with 0.02 the learned moment made the moment RMSE 1.11-1.16x of the base.
+# * profile: the default training mix plus light_contact (a held push of 0.3-1.5 N from a random onset)
+#   and tapping (a sine of 0.5-1.5 N at 0.5-4 Hz log-uniform, random phase: an impact every period):
+#   the stacked runs on the default mix lost most on the held-out light contact ('constant', up to
+#   1.22x) and on chirp's impacts (docs/learned_residual.md sections 5-6). Neither is a held-out profile.
 # Run for issue 10 (CPU-limited, shared 2-core machine): 3 seeds at --total-timesteps 150000 (half the
 # shipped 300k) --set eval.freq=50000 --set checkpoint.freq=50000; result in docs/learned_residual.md.
 name: ppo_residual_stacked
@@ -38,7 +42,7 @@ env_kwargs:
   pose_source: vision_predicted
   noise: paper
   task: wall
-  profile: [push_into_wall, step, pulse_train, sine, band_limited_random, follow_path]
+  profile: [push_into_wall, step, pulse_train, sine, band_limited_random, follow_path, light_contact, tapping]
   residual_force_n: 0.5
   residual_moment_nm: 0.005
   episode_length_s: 2.0

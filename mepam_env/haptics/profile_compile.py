@@ -14,7 +14,7 @@ import numpy as np
 
 from . import _profile_kernels as _pk
 from .profile_base import Profile
-from .profiles import Chirp, ConstantForce, PulseTrain, PushIntoWall, Ramp, Sine, Step
+from .profiles import Chirp, ConstantForce, LightContact, PulseTrain, PushIntoWall, Ramp, Sine, Step, Tapping
 from .profiles_ext import BandLimitedRandom, FollowPath
 
 
@@ -48,6 +48,9 @@ _SHAPED = {ConstantForce: (_pk.CONSTANT, ()), Step: (_pk.STEP, ("t_step_s",)),
 
 def _pack(p: Profile) -> tuple[int, list[float], int] | None:
     t = type(p)
+    if t in (LightContact, Tapping):  # their drawn realisation is a shaped profile
+        drawn = p.realisation()
+        return None if drawn is None else _pack(drawn)
     if t in _SHAPED:
         kind, names = _SHAPED[t]
         off = getattr(p, "offset_n", (0.0, 0.0, 0.0))
@@ -68,7 +71,7 @@ def _pack(p: Profile) -> tuple[int, list[float], int] | None:
 
 def compile_profile(profile: Profile) -> CompiledProfile | None:
     """The compiled form of a built-in profile (exact class, not a subclass); None for any other
-    (and for a :class:`BandLimitedRandom` without a realisation)."""
+    (and for a randomised profile without a realisation)."""
     if not isinstance(profile, Profile) or isinstance(profile, type):
         return None
     packed = _pack(profile)

@@ -12,8 +12,8 @@ profile says what the user does over time::
 Force profiles are a scalar waveform ``s(t)`` times the vectors ``force_n`` and
 ``moment_nm``. Time starts at 0 at the episode start. Magnitudes default to a few
 N (a desktop device: 2 N m motors on ~0.14 m arms give some 10 N at the handle).
-Randomised profiles (:class:`BandLimitedRandom`) draw only from the
-``numpy.random.Generator`` given at construction or to :meth:`Profile.reset`;
+Randomised profiles (:class:`BandLimitedRandom`, :class:`LightContact`, :class:`Tapping`) draw
+only from the ``numpy.random.Generator`` given at construction or to :meth:`Profile.reset`;
 their parameters are frozen, the drawn realisation is internal state.
 :class:`PaperTrajectory` tells the environment to replay the paper's actuator
 trajectory (:func:`paper_actuator_trajectory`) instead of simulating a user.
@@ -22,7 +22,7 @@ trajectory (:func:`paper_actuator_trajectory`) instead of simulating a user.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import InitVar, dataclass, fields
 from types import MappingProxyType
 
 import numpy as np
@@ -156,6 +156,111 @@ class PushIntoWall(Profile):
         return HandCommand(np.array([s * d[0], s * d[1], s * d[2]]), np.zeros(3), None)
 
 
+class _Drawn(Profile):
+    """A randomised profile whose realisation is a shaped profile with drawn parameters
+    (:meth:`realisation`); :meth:`command` is that profile's."""
+
+    uses_rng = True
+
+    def _init(self, rng) -> None:
+        object.__setattr__(self, "direction", _v.vec3(type(self).__name__, "direction", self.direction,
+                                                      unit_norm=True))
+        object.__setattr__(self, "_drawn", None)
+        if rng is not None:
+            self.reset(rng)
+
+    def _draw(self, rng: np.random.Generator) -> ShapedProfile:
+        raise NotImplementedError
+
+    def reset(self, rng: np.random.Generator | None = None) -> None:
+        """Draw a new realisation from ``rng`` (a ``numpy.random.Generator``; required)."""
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"{type(self).__name__}.reset: rng must be a numpy.random.Generator, got {rng!r}")
+        object.__setattr__(self, "_drawn", self._draw(rng))
+
+    def realisation(self) -> ShapedProfile | None:
+        """The drawn profile (None before the first draw)."""
+        return self._drawn
+
+    def command(self, t_s: float) -> HandCommand:
+        if self._drawn is None:
+            raise RuntimeError(f"{type(self).__name__} has no realisation: pass rng= at construction or call "
+                               f"reset(rng)")
+        return self._drawn.command(t_s)
+
+
+def _interval(owner: str, name: str, value, lo: float, hi: float, unit: str) -> tuple[float, float]:
+    """``(a, b)`` with ``lo <= a <= b <= hi``, else ``ValueError`` naming ``name``."""
+    try:
+        a, b = value
+        a, b = _v.scalar(owner, name, a, lo=lo, hi=hi, unit=unit), _v.scalar(owner, name, b, lo=lo, hi=hi, unit=unit)
+    except (TypeError, ValueError):
+        a = b = None
+    if a is None or a > b:
+        raise ValueError(f"{owner}.{name} must be (low, high) with {lo:g} <= low <= high <= {hi:g} {unit}, "
+                         f"got {value!r}") from None
+    return a, b
+
+
+@dataclass(frozen=True)
+class LightContact(_Drawn):
+    """A light press: zero, then a constant push along ``direction`` of a level drawn uniformly in
+    ``force_range_n`` (N) from an onset drawn uniformly in ``onset_range_s`` (s) on.
+
+    Each realisation is the :class:`Step` with the drawn level and onset. A training profile for the
+    light, steady contacts (0.3-1.5 N by default) that the wall task's held-out ``constant`` (1 N)
+    tests and the default mix's ``step`` (2 N) and ``push_into_wall`` (3 N) do not cover.
+    """
+
+    force_range_n: tuple = (0.3, 1.5)
+    onset_range_s: tuple = (0.0, 0.5)
+    direction: tuple = (0.0, 0.0, -1.0)
+    rng: InitVar[np.random.Generator | None] = None
+
+    def __post_init__(self, rng) -> None:
+        o = "LightContact"
+        object.__setattr__(self, "force_range_n", _interval(o, "force_range_n", self.force_range_n, 0.0, 20.0, "N"))
+        object.__setattr__(self, "onset_range_s", _interval(o, "onset_range_s", self.onset_range_s, 0.0, 1e4, "s"))
+        self._init(rng)
+
+    def _draw(self, rng: np.random.Generator) -> Step:
+        level = rng.uniform(*self.force_range_n)
+        onset = rng.uniform(*self.onset_range_s)
+        return Step(force_n=tuple(level * c for c in self.direction), t_step_s=onset)
+
+
+@dataclass(frozen=True)
+class Tapping(_Drawn):
+    """Repeated taps: ``a sin(2 pi f t + phi)`` along ``direction`` (into the wall when positive),
+    ``a`` drawn uniformly in ``amplitude_range_n`` (N), ``f`` log-uniformly in
+    ``frequency_range_hz`` (Hz), ``phi`` uniformly in [0, 2 pi).
+
+    Each realisation is the :class:`Sine` with the drawn values. A training profile for the
+    make-and-break contacts (an impact every period) that the held-out ``chirp`` tests and the
+    default mix's fixed 1 Hz ``sine`` covers at one frequency and phase only.
+    """
+
+    amplitude_range_n: tuple = (0.5, 1.5)
+    frequency_range_hz: tuple = (0.5, 4.0)
+    direction: tuple = (0.0, 0.0, -1.0)
+    rng: InitVar[np.random.Generator | None] = None
+
+    def __post_init__(self, rng) -> None:
+        o = "Tapping"
+        object.__setattr__(self, "amplitude_range_n",
+                           _interval(o, "amplitude_range_n", self.amplitude_range_n, 0.0, 20.0, "N"))
+        object.__setattr__(self, "frequency_range_hz",
+                           _interval(o, "frequency_range_hz", self.frequency_range_hz, 1e-3, 500.0, "Hz"))
+        self._init(rng)
+
+    def _draw(self, rng: np.random.Generator) -> Sine:
+        a = rng.uniform(*self.amplitude_range_n)
+        lo, hi = self.frequency_range_hz
+        f = math.exp(rng.uniform(math.log(lo), math.log(hi)))
+        phi = rng.uniform(0.0, 2.0 * math.pi)
+        return Sine(force_n=tuple(a * c for c in self.direction), frequency_hz=f, phase_rad=phi)
+
+
 PROFILES = MappingProxyType({
     "constant": ConstantForce,
     "step": Step,
@@ -167,6 +272,8 @@ PROFILES = MappingProxyType({
     "push_into_wall": PushIntoWall,
     "follow_path": FollowPath,
     "paper": PaperTrajectory,
+    "light_contact": LightContact,
+    "tapping": Tapping,
 })
 """Registry: name -> profile class (read-only)."""
 
@@ -196,6 +303,6 @@ def make_profile(name: str, rng: np.random.Generator | None = None, **kwargs) ->
 
 __all__ = [
     "HandCommand", "Profile", "ConstantForce", "Step", "Ramp", "Sine", "Chirp", "PulseTrain",
-    "BandLimitedRandom", "PushIntoWall", "FollowPath", "PaperTrajectory", "PAPER_ACTUATOR_GAINS",
-    "paper_actuator_trajectory", "PROFILES", "make_profile", "list_profiles",
+    "BandLimitedRandom", "PushIntoWall", "FollowPath", "PaperTrajectory", "LightContact", "Tapping",
+    "PAPER_ACTUATOR_GAINS", "paper_actuator_trajectory", "PROFILES", "make_profile", "list_profiles",
 ]
