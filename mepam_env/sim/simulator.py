@@ -101,6 +101,7 @@ class MEPaMSim:
         self._ctrl_scatter = None if contiguous else ids
         self._anchor_pos = d.mocap_pos[self._anchor_mocap]  # a view: hand_anchor_buffers
         self._renderers: dict[tuple[int, int, int], mujoco.Renderer] = {}
+        self._energy_data: mujoco.MjData | None = None  # energy()'s scratch, made on first use
         self._scene_options: dict[tuple[bool, int | None], mujoco.MjvOption] = {}
         self._leg_groups: dict[tuple, int] = {}
         self.set_pose(home_pose(self.params))
@@ -206,16 +207,27 @@ class MEPaMSim:
         return self.physics.warnings()
 
     def energy(self) -> float:
-        """Mechanical energy (J): MuJoCo's kinetic + gravity + spring potential, plus the
-        potential of the hand's weight support and of the arm spring (conservative
-        forces applied here); excludes the user wrench and motor work."""
-        d = self.data
-        e = float(d.energy[0] + d.energy[1])
+        """Mechanical energy (J) of the current state (``qpos``, ``qvel``): MuJoCo's kinetic + gravity
+        + spring potential, plus the potential of the hand's weight support and of the arm spring
+        (conservative forces applied here); excludes the user wrench and motor work.
+
+        Computed on demand on a scratch ``MjData`` (``mj_fwdPosition``, ``mj_energyPos``,
+        ``mj_energyVel``), so the steps do not pay for it (the model leaves ``mjENBL_ENERGY`` off)."""
+        m, d = self.model, self.data
+        if self._energy_data is None:
+            self._energy_data = mujoco.MjData(m)
+        s = self._energy_data
+        s.qpos[:], s.qvel[:] = d.qpos, d.qvel
+        s.mocap_pos[:], s.mocap_quat[:] = d.mocap_pos, d.mocap_quat
+        mujoco.mj_fwdPosition(m, s)
+        mujoco.mj_energyPos(m, s)
+        mujoco.mj_energyVel(m, s)
+        e = float(s.energy[0] + s.energy[1])
         h = self.hand
         if h.support_weight:
-            e -= h.hand_mass_kg * self.params.gravity_m_s2 * float(d.xipos[self._hand_body][2])
+            e -= h.hand_mass_kg * self.params.gravity_m_s2 * float(s.xipos[self._hand_body][2])
         if h.arm_stiffness_n_per_m > 0.0:
-            dp = d.mocap_pos[self._anchor_mocap] - d.xpos[self._hand_body]
+            dp = s.mocap_pos[self._anchor_mocap] - s.xpos[self._hand_body]
             e += 0.5 * h.arm_stiffness_n_per_m * float(dp @ dp)
         return e
 
