@@ -1,0 +1,85 @@
+"""The integrator choice (``SimOptions.integrator``): its cost in the env step against what it does to
+the energy figures the passivity work rests on (issue #15 asks for speed, issue #10 for <= 0.5 mJ).
+
+For each MuJoCo integrator the env accepts:
+
+* ``mj_step`` of the model alone (thread CPU us, the env's model, best of 5 blocks);
+* the default env's steps per CPU second against Reacher-v5, interleaved
+  (:func:`agents.benchmark.env_speed.measure_speed`, the ``env`` benchmark's protocol);
+* energy created by the simulation itself: the largest one-step rise of the mechanical energy
+  (:meth:`MEPaMSim.energy`) in a 2 s zero-torque fall from home (motors off, joint damping on: every
+  rise is an integration error; ``tests/test_sim.py`` asserts <= 1e-9 J for the default);
+* energy created at the user port (``info["energy_created_user_port_j"]``) by the oracle source
+  on a 2 s ramp push into the wall (exact pose: any energy created is the simulation's).
+
+Run:    python scripts/integrator_tradeoff.py [steps=2000] [repeats=4]
+"""
+import os
+import sys
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import mepam_env
+from agents.benchmark.env_speed import measure_speed
+from mepam_env.sim import MEPaMSim, SimOptions
+
+steps = int(sys.argv[1]) if len(sys.argv) > 1 else 2000
+repeats = int(sys.argv[2]) if len(sys.argv) > 2 else 4
+INTEGRATORS = ("implicit", "implicitfast", "Euler")
+
+
+def mj_step_us(opts: SimOptions) -> float:
+    sim = MEPaMSim(options=opts)
+    m, d = sim.model, sim.data
+    best = float("inf")
+    for _ in range(5):
+        mujoco.mj_resetData(m, d)
+        sim.reset()
+        t0 = time.thread_time()
+        for _ in range(steps):
+            mujoco.mj_step(m, d)
+        best = min(best, (time.thread_time() - t0) / steps * 1e6)
+    return best
+
+
+def fall_rise_mj(opts: SimOptions) -> float:
+    sim = MEPaMSim(options=opts)
+    e = [sim.energy()]
+    for _ in range(2000):
+        sim.step(np.zeros(6))
+        e.append(sim.energy())
+    return max(0.0, float(np.diff(e).max())) * 1e3
+
+
+def port_created_mj(opts: SimOptions) -> float:
+    env = gym.make(mepam_env.ENV_ID, disable_env_checker=True, pose_source="oracle", task="wall", profile="ramp",
+                   episode_length_s=2.0, sim_options=opts)
+    env.reset(seed=5)
+    zero = np.zeros(6, np.float32)
+    info = {}
+    for _ in range(2000):
+        _, _, term, trunc, info = env.step(zero)
+        if term or trunc:
+            break
+    env.close()
+    return info["energy_created_user_port_j"] * 1e3
+
+
+rows = []
+for name in INTEGRATORS:
+    opts = SimOptions(integrator=name)
+    speed = measure_speed([dict(label=name, id=mepam_env.ENV_ID, kwargs={"sim_options": opts}, steps=steps,
+                                repeats=repeats)])[0]
+    rows.append((name, mj_step_us(opts), speed["steps_per_s"], speed["ratio"], speed["ratio_min"],
+                 speed["ratio_max"], fall_rise_mj(opts), port_created_mj(opts)))
+
+print(f"`python scripts/integrator_tradeoff.py {steps} {repeats}`\n")
+print("| integrator | mj_step alone (us) | env steps/CPU-s | ratio to Reacher-v5 (median, min-max) | "
+      "largest energy rise per step, zero-torque fall (mJ) | energy created at the user port, oracle ramp (mJ) |")
+print("|---|---:|---:|---:|---:|---:|")
+for name, us, sps, r, lo, hi, rise, port in rows:
+    print(f"| {name} | {us:.1f} | {sps:,.0f} | {r:.3f} ({lo:.3f}-{hi:.3f}) | {rise:.4f} | {port:.4f} |")
