@@ -181,7 +181,8 @@ class MEPaMHapticEnv(gym.Env):
       legs without multisampling (3.9x faster frames); the estimator's integrity gate (chi-square
       on the reprojected lines, assembly mode) and the extraction's geometric checks; optional
       ``device_errors``; optional ``passivity_control`` and the latency-aware pose sources
-      ``vision*_predicted``, ``vision*_complementary`` (the defaults change nothing).
+      ``vision*_predicted``, ``vision*_complementary``; the profiles ``light_contact`` and
+      ``tapping``, not in the default training mix (the defaults change nothing).
       ``MEPaM-Haptic-v0`` stays registered with
       ``camera=PinholeCamera(roll_rad=0.0)`` and
       ``sim_options=SimOptions(leg_camera_offsamples=4, leg_camera_scene="all")``.
