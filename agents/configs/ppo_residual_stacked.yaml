@@ -24,8 +24,9 @@
 #   and tapping (a sine of 0.5-1.5 N at 0.5-4 Hz log-uniform, random phase: an impact every period):
 #   the stacked runs on the default mix lost most on the held-out light contact ('constant', up to
 #   1.22x) and on chirp's impacts (docs/learned_residual.md sections 5-6). Neither is a held-out profile.
-# Run for issue 10 (CPU-limited, shared 2-core machine): 3 seeds at --total-timesteps 150000 (half the
-# shipped 300k) --set eval.freq=50000 --set checkpoint.freq=50000; result in docs/learned_residual.md.
+# Result (issue 10; 3 seeds x the 300k below, --set eval.freq=50000 --set checkpoint.freq=50000, final
+# models, held-out profiles, 5 episodes each): force RMSE / tdpc+handwritten pooled 0.927 +- 0.006
+# (ramp 0.78, chirp 1.04, constant 0.95), moment 1.04; docs/learned_residual.md, section 7.
 name: ppo_residual_stacked
 algo: PPO
 total_timesteps: 300000
