@@ -209,7 +209,7 @@ def _set_options(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions) -> None:
     opt.gravity = np.array([0.0, 0.0, -p.gravity_m_s2])
     opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE  # 27 dofs: dense is faster, and efc_J is then (nefc, nv)
     opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-    # mjENBL_ENERGY stays off: MEPaMSim.energy() computes it on demand (the flag costs ~6 us a step)
+    # mjENBL_ENERGY stays off: MEPaMSim.energy() computes it on demand, the steps do not pay for it
 
 
 def _set_visual(s: mujoco.MjSpec, cam: PinholeCamera, o: SimOptions) -> None:
