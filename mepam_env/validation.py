@@ -86,6 +86,20 @@ def size_pair(owner: str, name: str, value, *, lo: int = 1, hi: int = 2 ** 31 - 
                          f"got {value!r}") from None
 
 
+def interval(owner: str, name: str, value, lo: float, hi: float, unit: str = "") -> tuple[float, float]:
+    """A ``(low, high)`` pair of finite numbers with ``lo <= low <= high <= hi``, else ``ValueError``
+    naming ``name`` and the valid range."""
+    try:
+        a, b = value
+        a, b = scalar(owner, name, a, lo=lo, hi=hi, unit=unit), scalar(owner, name, b, lo=lo, hi=hi, unit=unit)
+    except (TypeError, ValueError):
+        a = b = None
+    if a is None or a > b:
+        raise ValueError(f"{_label(owner, name)} must be (low, high) with {lo:g} <= low <= high <= {hi:g} {unit}, "
+                         f"got {value!r}") from None
+    return a, b
+
+
 def nonneg(owner: str, name: str, value, unit: str = "") -> float:
     """A finite number >= 0."""
     return scalar(owner, name, value, lo=0.0, unit=unit)

@@ -189,19 +189,6 @@ class _Drawn(Profile):
         return self._drawn.command(t_s)
 
 
-def _interval(owner: str, name: str, value, lo: float, hi: float, unit: str) -> tuple[float, float]:
-    """``(a, b)`` with ``lo <= a <= b <= hi``, else ``ValueError`` naming ``name``."""
-    try:
-        a, b = value
-        a, b = _v.scalar(owner, name, a, lo=lo, hi=hi, unit=unit), _v.scalar(owner, name, b, lo=lo, hi=hi, unit=unit)
-    except (TypeError, ValueError):
-        a = b = None
-    if a is None or a > b:
-        raise ValueError(f"{owner}.{name} must be (low, high) with {lo:g} <= low <= high <= {hi:g} {unit}, "
-                         f"got {value!r}") from None
-    return a, b
-
-
 @dataclass(frozen=True)
 class LightContact(_Drawn):
     """A light press: zero, then a constant push along ``direction`` of a level drawn uniformly in
@@ -219,8 +206,8 @@ class LightContact(_Drawn):
 
     def __post_init__(self, rng) -> None:
         o = "LightContact"
-        object.__setattr__(self, "force_range_n", _interval(o, "force_range_n", self.force_range_n, 0.0, 20.0, "N"))
-        object.__setattr__(self, "onset_range_s", _interval(o, "onset_range_s", self.onset_range_s, 0.0, 1e4, "s"))
+        object.__setattr__(self, "force_range_n", _v.interval(o, "force_range_n", self.force_range_n, 0.0, 20.0, "N"))
+        object.__setattr__(self, "onset_range_s", _v.interval(o, "onset_range_s", self.onset_range_s, 0.0, 1e4, "s"))
         self._init(rng)
 
     def _draw(self, rng: np.random.Generator) -> Step:
@@ -248,9 +235,9 @@ class Tapping(_Drawn):
     def __post_init__(self, rng) -> None:
         o = "Tapping"
         object.__setattr__(self, "amplitude_range_n",
-                           _interval(o, "amplitude_range_n", self.amplitude_range_n, 0.0, 20.0, "N"))
+                           _v.interval(o, "amplitude_range_n", self.amplitude_range_n, 0.0, 20.0, "N"))
         object.__setattr__(self, "frequency_range_hz",
-                           _interval(o, "frequency_range_hz", self.frequency_range_hz, 1e-3, 500.0, "Hz"))
+                           _v.interval(o, "frequency_range_hz", self.frequency_range_hz, 1e-3, 500.0, "Hz"))
         self._init(rng)
 
     def _draw(self, rng: np.random.Generator) -> Sine:
