@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import InitVar, dataclass, fields
 from types import MappingProxyType
+from typing import ClassVar
 
 import numpy as np
 
@@ -161,10 +162,14 @@ class _Drawn(Profile):
     (:meth:`realisation`); :meth:`command` is that profile's."""
 
     uses_rng = True
+    _ranges: ClassVar[tuple] = ()
+    """(field, lowest, highest, unit) of each ``(low, high)`` range field (checked at construction)."""
 
-    def _init(self, rng) -> None:
-        object.__setattr__(self, "direction", _v.vec3(type(self).__name__, "direction", self.direction,
-                                                      unit_norm=True))
+    def __post_init__(self, rng) -> None:
+        o = type(self).__name__
+        for name, lo, hi, unit in self._ranges:
+            object.__setattr__(self, name, _v.interval(o, name, getattr(self, name), lo, hi, unit))
+        object.__setattr__(self, "direction", _v.vec3(o, "direction", self.direction, unit_norm=True))
         object.__setattr__(self, "_drawn", None)
         if rng is not None:
             self.reset(rng)
@@ -203,12 +208,7 @@ class LightContact(_Drawn):
     onset_range_s: tuple = (0.0, 0.5)
     direction: tuple = (0.0, 0.0, -1.0)
     rng: InitVar[np.random.Generator | None] = None
-
-    def __post_init__(self, rng) -> None:
-        o = "LightContact"
-        object.__setattr__(self, "force_range_n", _v.interval(o, "force_range_n", self.force_range_n, 0.0, 20.0, "N"))
-        object.__setattr__(self, "onset_range_s", _v.interval(o, "onset_range_s", self.onset_range_s, 0.0, 1e4, "s"))
-        self._init(rng)
+    _ranges: ClassVar[tuple] = (("force_range_n", 0.0, 20.0, "N"), ("onset_range_s", 0.0, 1e4, "s"))
 
     def _draw(self, rng: np.random.Generator) -> Step:
         level = rng.uniform(*self.force_range_n)
@@ -231,14 +231,7 @@ class Tapping(_Drawn):
     frequency_range_hz: tuple = (0.5, 4.0)
     direction: tuple = (0.0, 0.0, -1.0)
     rng: InitVar[np.random.Generator | None] = None
-
-    def __post_init__(self, rng) -> None:
-        o = "Tapping"
-        object.__setattr__(self, "amplitude_range_n",
-                           _v.interval(o, "amplitude_range_n", self.amplitude_range_n, 0.0, 20.0, "N"))
-        object.__setattr__(self, "frequency_range_hz",
-                           _v.interval(o, "frequency_range_hz", self.frequency_range_hz, 1e-3, 500.0, "Hz"))
-        self._init(rng)
+    _ranges: ClassVar[tuple] = (("amplitude_range_n", 0.0, 20.0, "N"), ("frequency_range_hz", 1e-3, 500.0, "Hz"))
 
     def _draw(self, rng: np.random.Generator) -> Sine:
         a = rng.uniform(*self.amplitude_range_n)
