@@ -237,3 +237,27 @@ def test_contact_gated_residual_is_exactly_zero_in_free_space():
         np.testing.assert_array_equal(ig["torques"], ip["torques"])
     with pytest.raises(ValueError, match="residual_gate"):
         MEPaMHapticEnv(residual_gate="sometimes")
+
+
+def test_free_fraction_scales_the_residual_in_free_space_only():
+    """``residual_free_fraction`` f: in free space the gated env with action a applies what the ungated
+    env applies with f a (J^T is linear in the wrench); in contact the full residual acts; out of
+    range or without the contact gate it is refused, naming the parameter."""
+    f = 0.3
+    a = np.array([0.8, -0.5, 0.3, 0.2, -0.9, 0.6], np.float32)
+    for task, contact in (("free", False), ("spring", True)):  # the spring's F_d is nonzero off its anchor
+        leaky = MEPaMHapticEnv(residual_gate="contact", residual_free_fraction=f, task=task, pose_source="oracle")
+        plain = MEPaMHapticEnv(task=task, pose_source="oracle")
+        leaky.reset(seed=0)
+        plain.reset(seed=0)
+        for _ in range(30):
+            *_, il = leaky.step(a)
+            *_, ip = plain.step(a if contact else (f * a.astype(np.float64)))
+            assert np.any(il["wrench_desired"] != 0.0) == contact
+            np.testing.assert_allclose(il["wrench_commanded"], ip["wrench_commanded"], rtol=1e-12, atol=1e-15)
+            np.testing.assert_allclose(il["torques"], ip["torques"], rtol=1e-9, atol=1e-12)
+    for bad in (-0.1, 1.5, float("nan")):
+        with pytest.raises(ValueError, match=r"residual_free_fraction.*\[0, 1\]"):
+            MEPaMHapticEnv(residual_gate="contact", residual_free_fraction=bad)
+    with pytest.raises(ValueError, match="residual_free_fraction.*residual_gate='contact'"):
+        MEPaMHapticEnv(residual_free_fraction=0.5)

@@ -64,8 +64,11 @@ class ReferenceEnv(MEPaMHapticEnv):
         scaled = a * self.action_scale
         wc = self._wrench_commanded
         if self.action_mode == "residual":
-            if self.residual_gate == "contact" and not fd.any():
-                scaled[:] = 0.0
+            if self.residual_gate == "contact" and not fd.any():  # free motion: the residual at its fraction
+                if self.residual_free_fraction == 0.0:
+                    scaled[:] = 0.0
+                else:
+                    scaled *= self.residual_free_fraction
             np.add(fd, scaled, out=wc)
             out = ctrl.torques(q, b_hat, wc)
         elif self.action_mode == "wrench":
@@ -225,11 +228,12 @@ class _Ceiling(VirtualEnv):
     dict(action_mode="torque"),
     dict(action_mode="wrench", residual_gate="contact"),
     dict(residual_gate="contact", info_mode="scalars"),
+    dict(residual_gate="contact", residual_free_fraction=0.3),
     dict(device_errors="typical", pose_source="encoder"),
     dict(task=(Composite((make_virtual_env("wall"), make_virtual_env("spring"))),
                Box(inside=True, half_extents_m=(0.004, 0.004, 0.004)), Sphere(inside=True, radius_m=0.003),
                _Ceiling() + ViscousField(), _Ceiling())),
-], ids=["torque", "wrench-gate", "gate-scalars", "device-errors", "composites-cavities-custom"])
+], ids=["torque", "wrench-gate", "gate-scalars", "gate-free-fraction", "device-errors", "composites-cavities-custom"])
 def test_other_modes_match_the_unoptimised_path(kwargs):
     c = run_pair(300, seed=5, episode_length_s=0.05, **{"pose_source": "oracle", **kwargs})
     assert c["episodes"] >= 6 and c["contact_steps"] > 20

@@ -20,20 +20,26 @@ RESIDUAL, WRENCH, TORQUE = 0, 1, 2
 
 
 @njit(cache=True)
-def mix_command(wd, action, scale, mode, gate, wc_out, scaled_out):
+def mix_command(wd, action, scale, mode, free_gain, wc_out, scaled_out):
     """``scaled_out`` = action * scale and ``wc_out`` the commanded wrench from F_d = ``wd``: residual
-    mode F_d + scaled (scaled zeroed first when ``gate`` and F_d is exactly zero), wrench mode the
-    scaled action; torque mode leaves ``wc_out`` (the scaled action is the extra torque)."""
+    mode F_d + scaled, with scaled multiplied by ``free_gain`` where F_d is exactly zero (free motion:
+    1 = no gate, 0 = the contact gate, in between a free-motion residual at that fraction of the
+    scale), wrench mode the scaled action; torque mode leaves ``wc_out`` (the scaled action is the
+    extra torque)."""
     for k in range(6):
         scaled_out[k] = action[k] * scale[k]
     if mode == RESIDUAL:
-        if gate:
+        if free_gain != 1.0:
             free = True
             for k in range(6):
                 if wd[k] != 0.0:
                     free = False
             if free:
-                scaled_out[:] = 0.0
+                if free_gain == 0.0:
+                    scaled_out[:] = 0.0
+                else:
+                    for k in range(6):
+                        scaled_out[k] *= free_gain
         for k in range(6):
             wc_out[k] = wd[k] + scaled_out[k]
     elif mode == WRENCH:
@@ -42,7 +48,8 @@ def mix_command(wd, action, scale, mode, gate, wc_out, scaled_out):
 
 
 @njit(cache=True)
-def control_step(q, qd, b_hat, rot_hat, g, j, twist, centroid, kinds, prm, composite, action, scale, mode, gate,
+def control_step(q, qd, b_hat, rot_hat, g, j, twist, centroid, kinds, prm, composite, action, scale, mode,
+                 free_gain,
                  wd_out, wc_out, scaled_out, gravity, grav_coef, grav_inv_k, zero6, limit, tau_raw, tau_out,
                  saturated, status_out):
     """One control step without the passivity controller, for a compiled virtual environment:
@@ -54,7 +61,7 @@ def control_step(q, qd, b_hat, rot_hat, g, j, twist, centroid, kinds, prm, compo
     status = KK.haptic_jacobian(q, qd, b_hat, g, j, twist, centroid)
     status_out[0] = status
     venv_wrench(kinds, prm, composite, centroid, twist[:3], rot_hat, True, twist[3:], wd_out)
-    mix_command(wd_out, action, scale, mode, gate, wc_out, scaled_out)
+    mix_command(wd_out, action, scale, mode, free_gain, wc_out, scaled_out)
     if mode == TORQUE:
         return KK.haptic_torques(j, b_hat, zero6, False, scaled_out, zero6, zero6, q, limit, tau_raw, tau_out,
                                  saturated)

@@ -90,19 +90,20 @@ class HapticController:
         return o
 
     def render(self, q: np.ndarray, qd: np.ndarray, vertices_hat: np.ndarray, rotation_hat: np.ndarray, kinds: np.ndarray,
-               prm: np.ndarray, composite: bool, action: np.ndarray, scale: np.ndarray, mode: int, gate: bool,
+               prm: np.ndarray, composite: bool, action: np.ndarray, scale: np.ndarray, mode: int,
+               free_gain: float,
                wrench_desired: np.ndarray, wrench_commanded: np.ndarray, scaled: np.ndarray) -> ControlOutput:
         """:meth:`begin`, F_d = Z_env(X_hat) of a compiled virtual environment (``kinds``, ``prm``,
         ``composite``: :func:`~mepam_env.haptics.virtual_env.compile_virtual_env`) into
         ``wrench_desired``, the action mode ``mode`` (``control._kernels``: residual F_d + action *
-        scale, gated when ``gate``; wrench; torque) into ``wrench_commanded`` and ``scaled``, and
+        scale, times ``free_gain`` in free motion (F_d = 0; 1 = no gate); wrench; torque) into ``wrench_commanded`` and ``scaled``, and
         :meth:`torques` (no gravity compensation in torque mode), in one compiled call with the
         same results as those calls one by one."""
         o = self.out
         on, coef, inv_k = self._gravity_args
         self.n_saturated = CK.control_step(
             q, qd, vertices_hat, rotation_hat, self._g, self._j, self.twist_hat, self.centroid_hat, kinds, prm,
-            composite, action, scale, mode, gate, wrench_desired, wrench_commanded, scaled, on, coef, inv_k,
+            composite, action, scale, mode, free_gain, wrench_desired, wrench_commanded, scaled, on, coef, inv_k,
             self._zero6, self.limit_nm, o.tau_unclipped_nm, o.tau_nm, o.saturated, self._status)
         self.jacobian_ok = o.ok = int(self._status[0]) == KK.OK
         return o

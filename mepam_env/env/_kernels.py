@@ -24,15 +24,15 @@ __all__ = ["RESIDUAL", "TORQUE", "WRENCH", "as_action_array", "clip_action", "co
 
 
 @njit(cache=True)
-def command_wrench(kinds, prm, composite, compiled, c_hat, twist_hat, rot_hat, action, scale, mode, gate,
-                   wd_out, wc_out, scaled_out):
+def command_wrench(kinds, prm, composite, compiled, c_hat, twist_hat, rot_hat, action, scale, mode,
+                   free_gain, wd_out, wc_out, scaled_out):
     """The control step's wrench: ``wd_out`` = F_d = Z_env(X_hat) from the packed environment
     (``compiled``; otherwise the caller filled ``wd_out``), then the action modes of
     :func:`mepam_env.control._kernels.mix_command` (the path with the passivity controller or a
     user's ``VirtualEnv``; the other steps run :func:`mepam_env.control._kernels.control_step`)."""
     if compiled:
         venv_wrench(kinds, prm, composite, c_hat, twist_hat[:3], rot_hat, True, twist_hat[3:], wd_out)
-    mix_command(wd_out, action, scale, mode, gate, wc_out, scaled_out)
+    mix_command(wd_out, action, scale, mode, free_gain, wc_out, scaled_out)
 
 
 @njit(cache=True)

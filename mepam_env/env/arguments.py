@@ -33,6 +33,11 @@ def check_arguments(a: dict) -> None:
     _v.choice(o, "action_mode", a["action_mode"], ACTION_MODES)
     _v.choice(o, "pose_source", a["pose_source"], POSE_SOURCES)
     _v.choice(o, "residual_gate", a["residual_gate"], RESIDUAL_GATES)
+    _v.scalar(o, "residual_free_fraction", a["residual_free_fraction"], lo=0.0, hi=1.0)
+    if a["residual_free_fraction"] != 0.0 and a["residual_gate"] != "contact":
+        raise ValueError(f"residual_free_fraction applies with residual_gate='contact' only (the residual is "
+                         f"ungated otherwise), got {a['residual_free_fraction']!r} with residual_gate="
+                         f"{a['residual_gate']!r}")
     as_passivity_params(a["passivity_control"])  # "none", "tdpc" or a PassivityParams
     try:
         parse_noise(a["noise"])  # checked for every source, so a typo never waits for a switch of source

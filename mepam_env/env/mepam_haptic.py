@@ -156,6 +156,7 @@ class MEPaMHapticEnv(gym.Env):
     | ``episode_length_s`` | 2.0 | time limit |
     | ``gravity_compensation`` | True | add the gravity model's torques (exact, :mod:`mepam_env.control.gravity`) |
     | ``residual_gate`` | ``"none"`` | ``"contact"``: the residual acts only where F_d(X_hat) != 0 |
+    | ``residual_free_fraction`` | 0.0 | with ``"contact"``: the residual's scale in free motion, as a fraction in [0, 1] |
     | ``residual_force_n``, ``residual_moment_nm`` | 2.0, 0.1 | action scale in ``residual`` mode (N, N m) |
     | ``max_force_n``, ``max_moment_nm`` | 10.0, 0.5 | action scale in ``wrench`` mode (N, N m) |
     | ``reset_noise_m``, ``reset_noise_rad`` | 0.005, 0.05 | start centroid (per axis) and yaw perturbation |
@@ -182,7 +183,8 @@ class MEPaMHapticEnv(gym.Env):
       on the reprojected lines, assembly mode) and the extraction's geometric checks; optional
       ``device_errors``; optional ``passivity_control`` and the latency-aware pose sources
       ``vision*_predicted``, ``vision*_complementary``; the profiles ``light_contact`` and
-      ``tapping``, not in the default training mix (the defaults change nothing).
+      ``tapping``, not in the default training mix; ``residual_free_fraction`` (the defaults
+      change nothing).
       ``MEPaM-Haptic-v0`` stays registered with
       ``camera=PinholeCamera(roll_rad=0.0)`` and
       ``sim_options=SimOptions(leg_camera_offsamples=4, leg_camera_scene="all")``.
@@ -214,6 +216,7 @@ class MEPaMHapticEnv(gym.Env):
         episode_length_s: float = 2.0,
         gravity_compensation: bool = True,
         residual_gate: str = "none",
+        residual_free_fraction: float = 0.0,
         residual_force_n: float = 2.0,
         residual_moment_nm: float = 0.1,
         max_force_n: float = 10.0,
@@ -247,7 +250,7 @@ class MEPaMHapticEnv(gym.Env):
         self.device = DeviceModel(device_errors, resample_device, self.params, self.camera)
         encoder_fk = calibrated_encoder_fk(calibration, self.params, pose_source)  # None: nominal encoder FK
         self.obs_mode, self.action_mode, self.render_mode = obs_mode, action_mode, render_mode
-        self.residual_gate = residual_gate
+        self.residual_gate, self.residual_free_fraction = residual_gate, float(residual_free_fraction)
         self.image_size = (int(image_size[0]), int(image_size[1]))
         self.render_size = (int(render_size[0]), int(render_size[1]))
         self.sim = MEPaMSim(self.params, self.camera, with_user_arm(hand or DEFAULT_HAND), sim_options)
@@ -312,7 +315,7 @@ class MEPaMHapticEnv(gym.Env):
         self._reads_encoders = True
         self._plucker_obs = obs_mode != "state"
         self._mode_code = {"residual": RESIDUAL, "wrench": WRENCH, "torque": TORQUE}[action_mode]
-        self._gate = residual_gate == "contact"
+        self._free_gain = self.residual_free_fraction if residual_gate == "contact" else 1.0
         self._venv, self._venv_kernel = None, _PYTHON_VENV
         self._t = 0.0
         self._steps = 0
@@ -452,7 +455,7 @@ class MEPaMHapticEnv(gym.Env):
         fd = self._wrench_desired
         if compiled and self.passivity is None:  # the common case: one compiled call (control._kernels.control_step)
             out = ctrl.render(q, qd, src.vertices, src.rotation, kinds, prm, composite, a, self._action_scale,
-                              self._mode_code, self._gate, fd, self._wrench_commanded, self._scaled)
+                              self._mode_code, self._free_gain, fd, self._wrench_commanded, self._scaled)
         else:
             out = self._control_python(q, qd, src.vertices, a)
         self.scenario.apply(self._t, sim)
@@ -504,7 +507,7 @@ class MEPaMHapticEnv(gym.Env):
         if not compiled:  # a user's VirtualEnv: its Python wrench
             fd[:] = self._venv.wrench(ctrl.centroid_hat, twist[:3], src.rotation, twist[3:])
         command_wrench(kinds, prm, composite, compiled, ctrl.centroid_hat, twist, src.rotation, a,
-                       self._action_scale, self._mode_code, self._gate, fd, wc, scaled)
+                       self._action_scale, self._mode_code, self._free_gain, fd, wc, scaled)
         if pc is not None:  # book the booked period's energy, damp what the rendering created
             if self._mode_code == TORQUE:
                 wc[:] = 0.0  # torque mode: the commanded wrench is the PC's alone
