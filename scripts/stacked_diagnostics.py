@@ -11,6 +11,13 @@ RMSE felt vs ideal per profile and pooled (N), pooled moment RMSE (mN m), the sh
 ``split RUN``: the force error of a stacked run and of its base alone (``--compare tdpc+handwritten``'s
 controller on the run's env), split into contact and free steps (N), and the policy's own residual
 force RMS in contact (N), on ramp / chirp / constant.
+
+``free-fit PROFILE``: how much of the base's free-motion force error (felt - ideal, N, the steps with
+F_d = 0) a function of the agent's observation could remove: a ridge regression (lambda 1 on
+standardised features) fitted on the free steps of the first ``--episodes - 1`` episodes and applied
+to the last one, its correction clipped per axis at each cap (N, the residual's reach in free motion),
+first-order (the correction's effect on the motion is ignored). Features: the observation, and the
+observation with its one-step difference (an acceleration proxy a memoryless policy does not see).
 """
 
 from __future__ import annotations
@@ -95,6 +102,36 @@ def split(run: str, n: int, model: str) -> None:
               f"{le[3]:.3f} N")
 
 
+def free_fit(profile: str, n: int, caps=(0.1, 0.25, 0.5)) -> None:
+    cfg = load_config("ppo_residual_stacked")
+    kw = eval_env_kwargs(cfg.env_kwargs, profile, None, None, EPISODE_S, None)
+    env = make_single_env(cfg.env_id, kw, monitor=False, base_controller=cfg.base_controller)
+    zero = np.zeros(env.action_space.shape, np.float32)
+    seen = []
+
+    def act(obs, start):
+        seen.append((np.asarray(obs, float).copy(), start))
+        return zero
+
+    rows = list(_episodes(env, n, act))
+    env.close()
+    obs = np.array([o for o, _ in seen])
+    prev = np.array([o if start else seen[i - 1][0] for i, (o, start) in enumerate(seen)])
+    episode = np.cumsum([start for _, start in seen]) - 1
+    err = np.array([r[4]["wrench_felt"][:3] - r[4]["wrench_ideal"][:3] for r in rows])
+    free = ~np.array([r[2] for r in rows])
+    fit, test = free & (episode < n - 1), free & (episode == n - 1)
+    print(f"{profile}: free share {free.mean():.3f}, free force RMSE {_rms(np.linalg.norm(err[free], axis=1)):.3f} N "
+          f"({n - 1} fit episodes, 1 test episode, {test.sum()} test steps)")
+    for name, x in (("obs", obs), ("obs + one-step difference", np.hstack([obs, obs - prev]))):
+        mu, sd = x[fit].mean(0), x[fit].std(0) + 1e-9
+        a = np.hstack([(x - mu) / sd, np.ones((len(x), 1))])
+        w = np.linalg.solve(a[fit].T @ a[fit] + np.eye(a.shape[1]), a[fit].T @ err[fit])
+        after = [_rms(np.linalg.norm(err[test] + np.clip(-(a[test] @ w), -c, c), axis=1)) for c in caps]
+        print(f"  {name}: test free RMSE {_rms(np.linalg.norm(err[test], axis=1)):.3f} N -> "
+              + ", ".join(f"{v:.3f} N (cap {c:g} N)" for c, v in zip(caps, after)))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -105,6 +142,9 @@ def main(argv=None) -> int:
     b.add_argument("run")
     b.add_argument("--episodes", type=int, default=2)
     b.add_argument("--model", default="final", help="final or best")
+    c = sub.add_parser("free-fit", help="how much of the base's free-motion error the observation predicts")
+    c.add_argument("profile", choices=list(HELD_OUT_PROFILES))
+    c.add_argument("--episodes", type=int, default=5)
     args = ap.parse_args(argv)
     if args.episodes < 1:
         ap.error(f"--episodes must be >= 1, got {args.episodes}")
@@ -112,6 +152,10 @@ def main(argv=None) -> int:
         if not args.scale_n > 0.0:
             ap.error(f"scale_n must be > 0 (N), got {args.scale_n}")
         base_scale(args.scale_n, args.episodes)
+    elif args.cmd == "free-fit":
+        if args.episodes < 2:
+            ap.error(f"free-fit needs --episodes >= 2 (fit and test), got {args.episodes}")
+        free_fit(args.profile, args.episodes)
     else:
         split(args.run, args.episodes, args.model)
     return 0
