@@ -115,3 +115,8 @@ def test_target_summary_compares_the_best_vision_only_row_with_the_encoders():
     assert "(met" in line  # tdpc is left out: its 20,000 would read as 400 %
     (line,) = target_summary([r for r in rows if r["source"] != "predicted none"])
     assert "8 %" in line and "(missed" in line
+    typical = [dict(r, device="typical") for r in (row("encoder", "damping", 16000.0),
+                                                   row("predicted none", "damping", 4000.0))]
+    lines = target_summary(rows + typical)  # each device setting against its own encoder row
+    assert len(lines) == 2 and "(none device" in lines[0] and "(typical device" in lines[1]
+    assert "encoder / damping 16,000" in lines[1] and "25 %" in lines[1] and "(missed" in lines[1]

@@ -32,9 +32,11 @@ Passivity controllers (the env's ``passivity_control`` when it exists) make ever
 adding damping: for them the table reports the transparency (force RMSE of the ramp push, felt
 vs ideal) at each K of a coarse grid and at :data:`~.zwidth_protocol.ENCODER_BOUNDARY_K` (where the
 encoder source stops being passive without them; the encoder row is evaluated there as the
-reference). ``--device-errors none typical`` also runs the rows that read the encoders
-(:data:`~.zwidth_protocol.ENCODER_SOURCES`) on the typical device of seed 0. The Z-width target
-(best vision-only row against the encoder's, :func:`target_summary`) is printed at the end.
+reference). ``--device-errors none typical`` runs every selected row on the typical device of
+seed 0 as well (the rows that read the encoders, :data:`~.zwidth_protocol.ENCODER_SOURCES`, are
+trivially the encoder's without device errors, so only their typical rows say something). The
+Z-width target (best vision-only row against the encoder's, per device setting and hand,
+:func:`target_summary`) is printed at the end.
 
 Outputs (``--out``, default ``results/zwidth``): ``zwidth.csv`` (every evaluated point),
 ``kmax.{md,csv}`` (largest passive K at the default B = 2 N s/m and at B = K T / 2 per source,
@@ -86,8 +88,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="virtual dampings (N s/m) of the curves (default 0 1 2 5 10 20; quick: 2)")
     parser.add_argument("--k-points", type=int, default=None, help="K grid points, 100..20,000 N/m (25; quick 9)")
     parser.add_argument("--device-errors", nargs="+", default=["none"], choices=("none", "typical"),
-                        help="device settings; 'typical' runs only the rows that read the encoders "
-                             f"({', '.join(ENCODER_SOURCES)}; device of seed 0)")
+                        help="device settings (typical: the device of seed 0); every row runs on each")
     parser.add_argument("--no-kt2", action="store_true", help="skip the B = K T / 2 curve")
     parser.add_argument("--predictor-lead-s", type=float, default=None,
                         help="PredictorParams.lead_s (s) for the vision*_predicted rows (default: the source's, 0)")
@@ -102,15 +103,16 @@ def target_summary(kmax_rows: list[dict]) -> list[str]:
     key, out = f"kmax_{b_label(DEFAULT_B)}", []
     plain = [r for r in kmax_rows if not CONTROLLERS[r["controller"]].get("passivity")]
     for dev, hand in dict.fromkeys((r["device"], r["hand"]) for r in plain):
-        enc = [r for r in plain if (r["device"], r["hand"], r["source"]) == ("none", hand, "encoder")]
-        vis = [r for r in plain if (r["device"], r["hand"]) == ("none", hand) and r["source"] in VISION_ONLY_SOURCES]
-        if dev != "none" or not enc or not vis:
+        cell = [r for r in plain if (r["device"], r["hand"]) == (dev, hand)]
+        enc = [r for r in cell if r["source"] == "encoder"]
+        vis = [r for r in cell if r["source"] in VISION_ONLY_SOURCES]
+        if not enc or not vis:
             continue
         e, v = max(enc, key=lambda r: r[key]), max(vis, key=lambda r: r[key])
         ratio = v[key] / e[key] if e[key] > 0 else math.nan
-        out.append(f"- Z-width target ({hand} hand, B = {DEFAULT_B:g} N s/m): best vision-only {v['source']} / "
-                   f"{v['controller']} {v[key]:,.0f} N/m vs encoder / {e['controller']} {e[key]:,.0f} N/m: "
-                   f"{100 * ratio:.0f} % ({'met' if ratio >= 0.5 else 'missed'}, target >= 50 %)")
+        out.append(f"- Z-width target ({dev} device, {hand} hand, B = {DEFAULT_B:g} N s/m): best vision-only "
+                   f"{v['source']} / {v['controller']} {v[key]:,.0f} N/m vs encoder / {e['controller']} "
+                   f"{e[key]:,.0f} N/m: {100 * ratio:.0f} % ({'met' if ratio >= 0.5 else 'missed'}, target >= 50 %)")
     return out
 
 
@@ -143,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"zwidth: {len(sources)} sources x {len(controllers)} controllers x {len(hands)} hands; B = "
           f"{', '.join(f'{b:g}' for b in b_values)} and K T/2; {len(grid)} K points {grid[0]:g}..{grid[-1]:g} N/m")
     points, kmax_rows, transp = [], [], []
-    cells = [(dev, src) for dev in args.device_errors for src in sources if dev == "none" or src in ENCODER_SOURCES]
+    cells = [(dev, src) for dev in args.device_errors for src in sources]
     for dev, src in cells:
         slow = src in SLOW_SOURCES
         for ctrl in controllers:
