@@ -80,8 +80,20 @@ CONTROLLERS: dict[str, dict] = {
     "zero": {"agent": "zero", "env": {}},
     "damping": {"agent": "damping", "env": {}},
     "tdpc": {"agent": "zero", "env": {"passivity_control": "tdpc"}, "passivity": True},
+    "tdpc+damping": {"agent": "damping", "env": {"passivity_control": "tdpc"}, "passivity": True},
 }
-"""Label -> residual agent, extra env kwargs, whether it is a passivity controller."""
+"""Label -> residual agent, extra env kwargs, whether it is a passivity controller. ``tdpc+damping`` is
+the benchmarks' best hand-written controller (``agents.baselines``' ``tdpc+handwritten``)."""
+
+
+def make_agent(spec: dict, env: MEPaMHapticEnv):
+    """The residual agent of a :data:`CONTROLLERS` entry for ``env`` (the damping residual gets the
+    env's action scales and rate)."""
+    if spec["agent"] == "damping":
+        s = env.action_scale
+        return DampedInertiaResidual(env.action_space, residual_force_n=float(s[0]), residual_moment_nm=float(s[3]),
+                                     control_dt_s=env.dt)
+    return ZeroResidual(env.action_space)
 
 
 def available_controllers() -> list[str]:
@@ -164,12 +176,7 @@ class Rig:
             if not isinstance(src, PredictedPose):
                 raise ValueError(f"predictor needs a vision*_predicted source, got {source_kw!r}")
             u.source = PredictedPose(src.inner, src.measurement_std_m_rad, predictor, src.name)
-        if spec["agent"] == "damping":
-            s = u.action_scale
-            self.agent = DampedInertiaResidual(u.action_space, residual_force_n=float(s[0]),
-                                               residual_moment_nm=float(s[3]), control_dt_s=u.dt)
-        else:
-            self.agent = ZeroResidual(u.action_space)
+        self.agent = make_agent(spec, u)
 
     def episode(self, k: float, b: float, name: str, seed: int = 0) -> dict:
         """One protocol episode: per-step arrays of the felt / ideal normal force, E(t), time."""
@@ -268,12 +275,7 @@ def ramp_push(source_kw: dict, controller: str, seed: int = 5, episode_s: float 
     spec = CONTROLLERS[controller]
     env = MEPaMHapticEnv(task=make_task("wall"), profile="ramp", episode_length_s=episode_s, info_mode="scalars",
                          hand=HANDS["default"], **source_kw, **spec["env"], **RESET_NOISE)
-    if spec["agent"] == "damping":
-        s = env.action_scale
-        agent = DampedInertiaResidual(env.action_space, residual_force_n=float(s[0]), residual_moment_nm=float(s[3]),
-                                      control_dt_s=env.dt)
-    else:
-        agent = ZeroResidual(env.action_space)
+    agent = make_agent(spec, env)
     obs, info = env.reset(seed=seed)
     state, start, sq, n = None, np.ones(1, bool), 0.0, 0
     for _ in range(int(round(episode_s / env.dt))):
