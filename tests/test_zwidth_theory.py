@@ -120,3 +120,25 @@ def test_target_summary_compares_the_best_vision_only_row_with_the_encoders():
     lines = target_summary(rows + typical)  # each device setting against its own encoder row
     assert len(lines) == 2 and "(none device" in lines[0] and "(typical device" in lines[1]
     assert "encoder / damping 16,000" in lines[1] and "25 %" in lines[1] and "(missed" in lines[1]
+
+
+def test_kmax_csv_round_trip_for_replotting(tmp_path):
+    """``zwidth_plots.read_kmax_csv`` reads back what ``zwidth`` writes (``report.write_csv``): each K_max as
+    the float written, a curve left blank left out, the B values from the column names (the tied curve
+    ``K T/2`` not among them); re-plotting writes one PNG per controller x hand."""
+    from agents.benchmark import report as R
+    from agents.benchmark.zwidth_plots import plot_zwidth, read_kmax_csv
+
+    keys = ["kmax_0", "kmax_2", "kmax_10", "kmax_K T/2"]
+    rows = [["none", "encoder", "zero", "default", 46, 1.5, 729.27, 2199.21, 8270.37, 1414.21],
+            ["typical", "vision paper", "damping", "firm", 7, 2.0, "", 1134.0, "", ""]]
+    R.write_csv(tmp_path / "kmax.csv", ["device", "source", "controller", "hand", "evaluations", "cpu_s"] + keys, rows)
+    got, b_values = read_kmax_csv(tmp_path / "kmax.csv")
+    assert b_values == [0.0, 2.0, 10.0]
+    assert got[0] == {"device": "none", "source": "encoder", "controller": "zero", "hand": "default",
+                      "kmax_0": 729.27, "kmax_2": 2199.21, "kmax_10": 8270.37, "kmax_K T/2": 1414.21}
+    assert got[1] == {"device": "typical", "source": "vision paper", "controller": "damping", "hand": "firm",
+                      "kmax_2": 1134.0}
+    paths = plot_zwidth(got, b_values, tmp_path)
+    assert sorted(p.name for p in paths) == ["zwidth_damping_firm.png", "zwidth_zero_default.png"]
+    assert all(p.stat().st_size > 1000 for p in paths)
