@@ -16,11 +16,8 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
-import numpy as np
-
-from agents.benchmark.zwidth_protocol import HANDS, SOURCES, Rig, wall
+from agents.benchmark.zwidth_protocol import HANDS, SOURCES, Rig
 from mepam_env.device.errors import ERROR_CLASSES, TYPICAL, DeviceErrors
-from mepam_env.haptics import make_profile
 
 B_NS_PER_M = 2.0
 
@@ -39,26 +36,13 @@ def main(argv=None) -> int:
     off = {f: getattr(DeviceErrors(), f) for c in args.off for f in ERROR_CLASSES[c]}
     device = replace(TYPICAL, **off) if args.device == "typical" else "none"
     rig = Rig(SOURCES[args.source], "tdpc", HANDS["default"], device_errors=device)
-    p, env = rig.protocol, rig.env
     label = f"{args.source}, {args.device}" + (f" without {', '.join(args.off)}" if args.off else "")
-    for name in p.episode_names:
-        prof, prof_kw, length = p.episodes(args.k_n_per_m)[name]
-        obs, _ = env.reset(seed=0, options={"task": wall(args.k_n_per_m, B_NS_PER_M, p.gap_m),
-                                            "profile": make_profile(prof, **prof_kw)})
-        user, observer, alpha, state, start = [], [], [], None, np.ones(1, bool)
-        for _ in range(int(round(length / env.dt))):
-            a, state = rig.agent.predict(obs, state=state, episode_start=start, deterministic=True)
-            start = np.zeros(1, bool)
-            obs, _, term, _, info = env.step(a)
-            user.append(info["energy_user_port_j"])
-            observer.append(info["passivity_energy_j"])
-            alpha.append(info["passivity_damping"])
-            if term:
-                break
-        user, observer = np.array(user), np.array(observer)
+    for name in rig.protocol.episode_names:
+        ep = rig.episode(args.k_n_per_m, B_NS_PER_M, name, record=("passivity_energy_j", "passivity_damping"))
+        user, observer = ep["energy_j"], ep["passivity_energy_j"]
         print(f"{label}, K = {args.k_n_per_m:g} N/m, {name}: created at the user port "
               f"{1e3 * max(0.0, -user.min()):.3f} mJ; observer min {1e3 * observer.min():.3f} mJ, end "
-              f"{1e3 * observer[-1]:.3f} mJ; largest added damping {max(alpha):.1f} N s/m")
+              f"{1e3 * observer[-1]:.3f} mJ; largest added damping {ep['passivity_damping'].max():.1f} N s/m")
     rig.close()
     return 0
 

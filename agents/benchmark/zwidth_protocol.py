@@ -178,8 +178,9 @@ class Rig:
             u.source = PredictedPose(src.inner, src.measurement_std_m_rad, predictor, src.name)
         self.agent = make_agent(spec, u)
 
-    def episode(self, k: float, b: float, name: str, seed: int = 0) -> dict:
-        """One protocol episode: per-step arrays of the felt / ideal normal force, E(t), time."""
+    def episode(self, k: float, b: float, name: str, seed: int = 0, record: tuple[str, ...] = ()) -> dict:
+        """One protocol episode: per-step arrays of the felt / ideal normal force, E(t), time, and of
+        each scalar ``info`` key in ``record`` (under its own name)."""
         p = self.protocol
         prof_name, prof_kw, length = p.episodes(k)[name]
         env = self.env
@@ -187,6 +188,7 @@ class Rig:
                                                   "profile": make_profile(prof_name, **prof_kw)})
         n = int(round(length / env.dt))
         t, felt, ideal, energy = (np.zeros(n) for _ in range(4))
+        extra = {key: np.zeros(n) for key in record}
         bound = 0.0
         state, start = None, np.ones(1, bool)
         terminated, steps = False, 0
@@ -196,13 +198,15 @@ class Rig:
             obs, _, term, trunc, info = env.step(a)
             t[i], felt[i], ideal[i] = info["time_s"], info["wrench_felt"][2], info["wrench_ideal"][2]
             energy[i] = info["energy_user_port_j"]
+            for key, arr in extra.items():
+                arr[i] = info[key]
             steps = i + 1
             if term:
                 terminated = True
                 break
         bound = env.user_port.rule_gap_j
         return {"t": t[:steps], "felt_n": felt[:steps], "ideal_n": ideal[:steps], "energy_j": energy[:steps],
-                "terminated": terminated, "rule_gap_j": bound}
+                "terminated": terminated, "rule_gap_j": bound, **{key: arr[:steps] for key, arr in extra.items()}}
 
     def close(self) -> None:
         self.env.close()
