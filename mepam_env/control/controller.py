@@ -96,7 +96,8 @@ class HapticController:
         """:meth:`begin`, F_d = Z_env(X_hat) of a compiled virtual environment (``kinds``, ``prm``,
         ``composite``: :func:`~mepam_env.haptics.virtual_env.compile_virtual_env`) into
         ``wrench_desired``, the action mode ``mode`` (``control._kernels``: residual F_d + action *
-        scale, times ``free_gain`` in free motion (F_d = 0; 1 = no gate); wrench; torque) into ``wrench_commanded`` and ``scaled``, and
+        scale, times ``free_gain`` in free motion (F_d = 0; 1 = no gate); wrench; torque) into
+        ``wrench_commanded`` and ``scaled``, and
         :meth:`torques` (no gravity compensation in torque mode), in one compiled call with the
         same results as those calls one by one."""
         o = self.out

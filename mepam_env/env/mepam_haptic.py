@@ -216,7 +216,6 @@ class MEPaMHapticEnv(gym.Env):
         episode_length_s: float = 2.0,
         gravity_compensation: bool = True,
         residual_gate: str = "none",
-        residual_free_fraction: float = 0.0,
         residual_force_n: float = 2.0,
         residual_moment_nm: float = 0.1,
         max_force_n: float = 10.0,
@@ -241,6 +240,7 @@ class MEPaMHapticEnv(gym.Env):
         resample_device: bool = True,
         passivity_control: Any = "none",
         calibration: Any = None,
+        residual_free_fraction: float = 0.0,
     ) -> None:
         self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         check_arguments(self._kwargs)
