@@ -13,7 +13,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
-from agents.baselines import DampedInertiaResidual, ZeroResidual  # noqa: E402
+from agents.baselines import make_controller  # noqa: E402
 from mepam_env.control.predicted import PredictedPose, PredictorParams  # noqa: E402
 from mepam_env.control.sources import POSE_SOURCES  # noqa: E402
 from mepam_env.env import MEPaMHapticEnv  # noqa: E402
@@ -87,13 +87,9 @@ the benchmarks' best hand-written controller (``agents.baselines``' ``tdpc+handw
 
 
 def make_agent(spec: dict, env: MEPaMHapticEnv):
-    """The residual agent of a :data:`CONTROLLERS` entry for ``env`` (the damping residual gets the
-    env's action scales and rate)."""
-    if spec["agent"] == "damping":
-        s = env.action_scale
-        return DampedInertiaResidual(env.action_space, residual_force_n=float(s[0]), residual_moment_nm=float(s[3]),
-                                     control_dt_s=env.dt)
-    return ZeroResidual(env.action_space)
+    """The residual agent of a :data:`CONTROLLERS` entry for ``env``: ``agents.baselines.make_controller``'s
+    (the damping residual is its ``handwritten``, with the env's action scales and rate)."""
+    return make_controller("handwritten" if spec["agent"] == "damping" else "zero", env)
 
 
 def available_controllers() -> list[str]:
