@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import math
 from pathlib import Path
 
 import matplotlib
@@ -96,7 +95,7 @@ def main(argv=None) -> int:
     sim.close()
     out = args.out or args.results
     out.mkdir(parents=True, exist_ok=True)
-    for p in plot_zwidth(rows, b_values, out, b_dev if math.isfinite(b_dev) else None):
+    for p in plot_zwidth(rows, b_values, out, b_dev):
         print(p)
     return 0
 
