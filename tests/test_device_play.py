@@ -70,6 +70,36 @@ def test_static_belt_twist_and_backlash(base_device):
     sim.close()
 
 
+def test_belt_twist_is_read_at_the_sampling_instant(base_device):
+    """The motors' work on the encoder motion exceeds their work on the joints by the belt's stored
+    energy plus ``sum (delta tau_b)^2 / 2K`` (the rotor settling on the belt, ``device.encoders``).
+    A rough command (0.03 N m white noise) makes the second term ~20x the first. Reading each
+    command's twist one step early (the last step's ``actuator_force``) turns its sign: -100 %.
+    Tolerance 5 %: the motor torque is paired with the belt torque, which differs from it by the
+    rotor's inertia reaction ``I_r k^2 qacc`` (measured 1 %)."""
+    dev = replace(base_device, encoder_counts_per_rev=0, backlash_rad=0.0, hinge_clearance_m=0.0,
+                  joint_clearance_m=0.0)
+    sim = MEPaMSim(device=dev)
+    enc = Encoders(dev, sim)
+    grav, rng, n = sim.static_torques(), np.random.default_rng(0), 400
+    q, theta, tau, belt = (np.zeros((n, 6)) for _ in range(4))
+    for k in range(n):
+        theta[k] = sim.actuator_angles()
+        q[k] = enc.read(theta[k])
+        belt[k] = enc.belt_torque_from_sim()
+        tau[k] = grav + rng.normal(0.0, 0.03, 6)
+        sim.step(tau[k])
+    sim.close()
+    # reading k shows the state at the start of step k - 1: readings k -> k + 1 span step k - 1
+    w_enc = np.einsum("ij,ij", tau[:-2], np.diff(q[1:], axis=0))
+    w_joint = np.einsum("ij,ij", tau[:-2], np.diff(theta[1:], axis=0))
+    k_belt = dev.belt_stiffness_nm_per_rad
+    stored = ((belt[-1] ** 2).sum() - (belt[1] ** 2).sum()) / (2.0 * k_belt)
+    settling = (np.diff(belt[1:], axis=0) ** 2).sum() / (2.0 * k_belt)
+    assert settling > 10.0 * abs(stored)
+    assert w_enc - w_joint - stored == pytest.approx(settling, rel=0.05)
+
+
 def test_belt_is_a_series_spring_in_closed_loop(base_device):
     dev = replace(base_device, encoder_counts_per_rev=0, backlash_rad=0.0, hinge_clearance_m=0.0,
                   joint_clearance_m=0.0)

@@ -70,8 +70,11 @@ def test_seeded_rollouts_are_identical_and_seeds_differ():
     assert any(not np.array_equal(x, y) for x, y in zip(a, c))
 
 
-def test_pickle_round_trip_continues_identically():
-    env = MEPaMHapticEnv()
+@pytest.mark.parametrize("device_errors", ["none", "worn"])
+def test_pickle_round_trip_continues_identically(device_errors):
+    """With a true device the clone's encoders read its own simulation (the belt torque at the sample)
+    and its joint play keeps its loads and moved bodies: both diverged from the original before."""
+    env = MEPaMHapticEnv(device_errors=device_errors, pose_source="encoder")
     env.reset(seed=5)
     for _ in range(50):
         env.step(np.full(6, 0.3, np.float32))

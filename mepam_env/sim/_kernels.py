@@ -98,6 +98,14 @@ def hand_forces(state, ids, uses_arm, cvel, subtree_com, xipos, xpos, xquat, moc
 
 
 @njit(cache=True)
+def sample_drive(actuator_force, qacc, act, dofs, out):
+    """``out[0] = actuator_force[act]``, ``out[1] = qacc[dofs]`` (``MEPaMSim.drive_at_sample``)."""
+    for i in range(act.shape[0]):
+        out[0, i] = actuator_force[act[i]]
+        out[1, i] = qacc[dofs[i]]
+
+
+@njit(cache=True)
 def centroid_twist(xpos, xmat, c_local, vel6, centroid_out, twist_out):
     """Centroid ``xpos + xmat c_local`` (m) and its twist (v_c, omega) in F0.
 

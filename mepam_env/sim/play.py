@@ -118,6 +118,21 @@ class ClearancePlay:
                      self._alpha, self._fresh, self._f0_sq, self._cos_friction, self._sin_friction, ramp)
         self._fresh = False
 
+    def get_state(self) -> dict:
+        """Copies of everything :meth:`update` carries from step to step (for pickling the simulation):
+        the offsets, the filtered loads, the pins' local positions, the settle ramp and the moved
+        ``body_pos`` rows."""
+        return {"offsets_m": self.offsets_m.copy(), "load": self._load.copy(), "local": self._local.copy(),
+                "fresh": self._fresh, "ramp": self._ramp, "body_pos": self.model.body_pos[self._body_ids].copy()}
+
+    def set_state(self, state: dict) -> None:
+        """Restore a :meth:`get_state` snapshot (same device)."""
+        self.offsets_m[:] = state["offsets_m"]
+        self._load[:] = state["load"]
+        self._local[:] = state["local"]
+        self._fresh, self._ramp = bool(state["fresh"]), int(state["ramp"])
+        self.model.body_pos[self._body_ids] = state["body_pos"]
+
     def clear(self) -> None:
         """Back to the coaxial positions (no offset); the next :meth:`update` restarts the load filter."""
         self.offsets_m[:] = 0.0

@@ -104,6 +104,16 @@ class MEPaMSim:
         self._energy_data: mujoco.MjData | None = None  # energy()'s scratch, made on first use
         self._scene_options: dict[tuple[bool, int | None], mujoco.MjvOption] = {}
         self._leg_groups: dict[tuple, int] = {}
+        dofs = [int(m.jnt_dofadr[int(m.actuator_trnid[int(a), 0])]) for a in ids]
+        self._drive_ids = (np.asarray(ids, dtype=np.int64), np.array(dofs, dtype=np.int64))
+        self.drive_at_sample = np.zeros((2, 6))
+        """Motor torques (row 0, N m) and actuated-joint accelerations (row 1, rad/s^2) of the physics
+        step that *ended* at the state the sensors show (after ``mj_step`` they show the state at the
+        start of the last step, so this is the step before it): what the belt carried at the encoders'
+        sampling instant (:class:`~mepam_env.device.Encoders`). Kept up to date only after
+        :meth:`record_drive`; at rest after :meth:`set_pose` and :meth:`set_state` (this state's own
+        ``actuator_force`` and ``qacc``)."""
+        self.records_drive = False
         self.set_pose(home_pose(self.params))
 
     # ---- state -----------------------------------------------------------------
@@ -146,7 +156,19 @@ class MEPaMSim:
         mujoco.mj_forward(self.model, d)
         self._update_hand_forces()
         mujoco.mj_forward(self.model, d)
+        self._sample_drive()
         return q
+
+    def record_drive(self) -> None:
+        """Keep :attr:`drive_at_sample` up to date from now on (one compiled gather before every
+        physics step); the encoders of a true device with belts ask for it."""
+        self.records_drive = True
+        self._sample_drive()
+
+    def _sample_drive(self) -> None:
+        if self.records_drive:
+            act, dofs = self._drive_ids
+            _kernels.sample_drive(self.data.actuator_force, self.data.qacc, act, dofs, self.drive_at_sample)
 
     def get_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Everything needed to restore the simulation: MuJoCo's integration state
@@ -164,6 +186,7 @@ class MEPaMSim:
         self._user_wrench[:] = user_wrench
         self._anchor_vel[:] = anchor_vel
         mujoco.mj_forward(self.model, self.data)
+        self._sample_drive()
 
     # ---- named queries (one implementation each, in :class:`Physics`) ----------------
     def platform_pose(self) -> Pose:
@@ -271,11 +294,13 @@ class MEPaMSim:
         if not self._uses_arm:  # applied wrench constant over the step: plain mj_step
             self._update_hand_forces()
             for _ in range(int(n)):
+                self._sample_drive()
                 mujoco.mj_step(m, d)
                 if play is not None:
                     play.update()
             return
         for _ in range(int(n)):  # arm spring from this step's positions and velocities
+            self._sample_drive()
             mujoco.mj_step1(m, d)
             self._update_hand_forces()
             mujoco.mj_step2(m, d)
@@ -291,7 +316,11 @@ class MEPaMSim:
         m, d, play = self.model, self.data, self.device_play
         hs, ids, arm = self._hand_state, self._hand_ids, self._uses_arm
         cv, sc, xi, xp, xq, mp, mq, xf = self._hand_arrays
+        rec, drive = self.records_drive, self.drive_at_sample
+        act, dofs = self._drive_ids
         for _ in range(n):
+            if rec:  # the belt torque of the step that ends where this step's sensors sample
+                _kernels.sample_drive(d.actuator_force, d.qacc, act, dofs, drive)
             mujoco.mj_step1(m, d)
             _kernels.hand_forces(hs, ids, arm, cv, sc, xi, xp, xq, mp, mq, xf)  # = _update_hand_forces
             mujoco.mj_step2(m, d)
@@ -480,18 +509,25 @@ class MEPaMSim:
     def __getstate__(self) -> dict:
         """The parameters and the whole ``MjData`` (after ``mj_step`` its derived fields lag qpos
         by one step, so the integration state alone plus ``mj_forward`` would not continue
-        bit-identically), the user wrench and the anchor velocity; renderers are not kept."""
+        bit-identically), the user wrench, the anchor velocity, :attr:`drive_at_sample` and the
+        device's joint play (its loads and moved bodies); renderers are not kept."""
         if self._spec_hook is not None:
             raise TypeError("a MEPaMSim built with spec_hook cannot be pickled (the hook may not be picklable)")
         return {"params": self.params, "camera": self.camera, "hand": self.hand, "options": self.options,
                 "device": self.device,
-                "data": self.data, "user_wrench": self._user_wrench.copy(), "anchor_vel": self._anchor_vel.copy()}
+                "data": self.data, "user_wrench": self._user_wrench.copy(), "anchor_vel": self._anchor_vel.copy(),
+                "records_drive": self.records_drive, "drive_at_sample": self.drive_at_sample.copy(),
+                "play": None if self.device_play is None else self.device_play.get_state()}
 
     def __setstate__(self, state: dict) -> None:
         self.__init__(state["params"], state["camera"], state["hand"], state["options"], device=state.get("device"))
         mujoco.mj_copyData(self.data, self.model, state["data"])
         self._user_wrench[:] = state["user_wrench"]
         self._anchor_vel[:] = state["anchor_vel"]
+        self.records_drive = bool(state.get("records_drive", False))
+        self.drive_at_sample[:] = state.get("drive_at_sample", 0.0)
+        if self.device_play is not None and state.get("play") is not None:
+            self.device_play.set_state(state["play"])
 
     def __enter__(self) -> "MEPaMSim":
         return self
