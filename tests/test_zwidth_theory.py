@@ -110,16 +110,20 @@ def test_target_summary_compares_the_best_vision_only_row_with_the_encoders():
 
     rows = [row("encoder", "zero", 2000.0), row("encoder", "damping", 5000.0), row("vision paper", "damping", 400.0),
             row("predicted none", "damping", 3000.0), row("predicted none", "tdpc", 20000.0)]
-    (line,) = target_summary(rows)
+    line, with_pc = target_summary(rows, k_top=20000.0)
     assert "predicted none / damping 3,000" in line and "encoder / damping 5,000" in line and "60 %" in line
-    assert "(met" in line  # tdpc is left out: its 20,000 would read as 400 %
+    assert "(met" in line  # tdpc is left out of the first line: its 20,000 would read as 400 %
+    assert "with passivity control" in with_pc and "predicted none / tdpc >= 20,000" in with_pc
+    assert "400 %" in with_pc and "within the grid" not in with_pc  # the encoder's 5,000 is below the top
+    capped = target_summary(rows + [row("encoder", "tdpc", 20000.0)], k_top=20000.0)[1]
+    assert "encoder / tdpc >= 20,000" in capped and "100 % within the grid" in capped
     (line,) = target_summary([r for r in rows if r["source"] != "predicted none"])
     assert "8 %" in line and "(missed" in line
     typical = [dict(r, device="typical") for r in (row("encoder", "damping", 16000.0),
                                                    row("predicted none", "damping", 4000.0))]
     lines = target_summary(rows + typical)  # each device setting against its own encoder row
-    assert len(lines) == 2 and "(none device" in lines[0] and "(typical device" in lines[1]
-    assert "encoder / damping 16,000" in lines[1] and "25 %" in lines[1] and "(missed" in lines[1]
+    assert len(lines) == 3 and "(none device" in lines[0] and "(typical device" in lines[2]
+    assert "encoder / damping 16,000" in lines[2] and "25 %" in lines[2] and "(missed" in lines[2]
 
 
 def test_kmax_csv_round_trip_for_replotting(tmp_path):

@@ -26,7 +26,9 @@ added while the predicted energy is non-negative (alpha = 0) or the handle is st
 (``|t_hat|_D < min_speed_m_s``: alpha would be unbounded).
 
 Stability argument. The device between the hand and the motors is passive (masses, belts,
-backlash, friction, joint clearances; gravity balanced by the conservative ``tau_g``), so the
+backlash, friction, joint clearances; gravity balanced by the conservative ``tau_g``; the belts'
+share of the encoder motion adds their stored energy plus the rotor's settling work to the observed
+motor work, ``device.encoders``, so it only makes ``E_obs`` smaller than the joints'), so the
 energy it absorbs from the hand is ``E_user(t) >= E_obs(t) + (kinetic and stored energy >= 0)
 - (gravity-model mismatch, bounded by a potential)``. The PC keeps ``E_obs >= 0`` at every sample
 up to the one-period prediction error (``F . (dq/dt varying over the period)``), which the

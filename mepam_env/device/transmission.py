@@ -10,7 +10,8 @@ sits on, is the joint angle plus the belt's twist::
 driven pulley), I_r the rotor inertia, and ``g`` the position of the rotor in the dead band
 ``[-b, +b]``: ``+b`` while the belt transmits a positive torque, ``-b`` a negative one, held where
 it is while the torque is zero (a play operator). The encoder reads ``theta_motor`` (then its
-offset and quantisation, :class:`~mepam_env.device.Encoders`).
+offset and quantisation, :class:`~mepam_env.device.Encoders`), with the belt torque of the instant
+the joint angle is sampled at (the Encoders' "Timing").
 
 Why quasi-static and not a MuJoCo spring or limit. The rotor (I_r = 2e-5 kg m^2) on a
 200 N m/rad belt has a mode at ``sqrt(K / I_r) = 3.2e3 rad/s`` (503 Hz), so ``omega dt = 3.2`` at the
