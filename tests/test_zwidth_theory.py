@@ -146,3 +146,24 @@ def test_kmax_csv_round_trip_for_replotting(tmp_path):
     paths = plot_zwidth(got, b_values, tmp_path)
     assert sorted(p.name for p in paths) == ["zwidth_damping_firm.png", "zwidth_zero_default.png"]
     assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_replot_pools_runs_split_by_controller_for_the_target_lines(tmp_path, capsys):
+    """``python -m agents.benchmark.zwidth_plots A B --no-plots``: the rows of both runs go into one
+    target summary (the encoder's row from one run, the vision row from the other)."""
+    from agents.benchmark import report as R
+    from agents.benchmark.zwidth_plots import main
+
+    head = ["device", "source", "controller", "hand", "evaluations", "cpu_s", "kmax_2"]
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    R.write_csv(tmp_path / "a" / "kmax.csv", head, [["none", "encoder", "damping", "default", 7, 1.0, 5318.3]])
+    R.write_csv(tmp_path / "b" / "kmax.csv", head, [["none", "predicted none", "tdpc", "default", 2, 1.0, 20000.0],
+                                                   ["none", "predicted none", "damping", "default", 7, 1.0, 3420.0]])
+    assert main([str(tmp_path / "a"), str(tmp_path / "b"), "--no-plots"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 2 and "predicted none / damping 3,420" in lines[0] and "64 %" in lines[0]
+    assert "with passivity control" in lines[1] and "predicted none / tdpc >= 20,000" in lines[1]
+    assert "376 %" in lines[1]  # against the encoder's 5,318 from the other run
+    with pytest.raises(SystemExit):
+        main([str(tmp_path / "missing"), "--no-plots"])

@@ -75,16 +75,32 @@ def read_kmax_csv(path: Path) -> tuple[list[dict], list[float]]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description="Re-plot a zwidth run's PNGs from its kmax.csv")
-    ap.add_argument("results", type=Path, help="a zwidth run's output directory (holds kmax.csv)")
-    ap.add_argument("--out", type=Path, default=None, help="where to write the PNGs (default: the results directory)")
+    ap = argparse.ArgumentParser(description="Re-plot finished zwidth runs from their kmax.csv and print the "
+                                             "Z-width target lines of their rows together")
+    ap.add_argument("results", type=Path, nargs="+",
+                    help="zwidth output directories (each holds a kmax.csv); their rows are pooled, e.g. runs "
+                         "split by controller")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="where to write the PNGs (default: the first results directory)")
+    ap.add_argument("--no-plots", action="store_true", help="only print the target lines")
     args = ap.parse_args(argv)
-    src = args.results / "kmax.csv"
-    if not src.is_file():
-        ap.error(f"results must be a zwidth output directory with a kmax.csv, got {args.results}")
-    rows, b_values = read_kmax_csv(src)
-    if not rows:
-        ap.error(f"{src} has no rows")
+    rows, b_values = [], set()
+    for d in args.results:
+        src = d / "kmax.csv"
+        if not src.is_file():
+            ap.error(f"results must be zwidth output directories with a kmax.csv, got {d}")
+        r, b = read_kmax_csv(src)
+        if not r:
+            ap.error(f"{src} has no rows")
+        rows += r
+        b_values.update(b)
+    from .zwidth import target_summary
+    from .zwidth_protocol import K_RANGE
+
+    for line in target_summary(rows, K_RANGE[1]):
+        print(line)
+    if args.no_plots:
+        return 0
     from mepam_env.kinematics.home import home_pose
     from mepam_env.sim import MEPaMSim
 
@@ -93,9 +109,9 @@ def main(argv=None) -> int:
     sim = MEPaMSim()
     b_dev = physical_damping_ns_per_m(sim, home_pose(sim.params))
     sim.close()
-    out = args.out or args.results
+    out = args.out or args.results[0]
     out.mkdir(parents=True, exist_ok=True)
-    for p in plot_zwidth(rows, b_values, out, b_dev):
+    for p in plot_zwidth(rows, sorted(b_values), out, b_dev):
         print(p)
     return 0
 
