@@ -72,6 +72,7 @@ def test_the_kernels_reading_cvel_give_the_mujoco_call_results(sim):
     weight = h.hand_mass_kg * sim.params.gravity_m_s2 if h.support_weight else 0.0
     user = sim.hand_wrench_buffer
     anchor_pos, anchor_vel = sim.hand_anchor_buffers
+    moving = 0
     for _ in _trajectory(sim, 300, seed=2):
         mujoco.mj_objectVelocity(m, d, OBJ.mjOBJ_BODY, hid, vel, 0)
         K.hand_wrench(user, weight, h.arm_stiffness_n_per_m, h.arm_damping_ns_per_m, h.arm_rot_stiffness_nm_per_rad,
@@ -95,4 +96,7 @@ def test_the_kernels_reading_cvel_give_the_mujoco_call_results(sim):
         ph.step_state(b, np.eye(3), np.zeros(3), 1.0, 0.0, tw, felt, cen)
         _same(tw_ref, tw, "step_state twist")
         _same(cen_ref, cen, "step_state centroid")
-        assert np.all(np.abs(tw) > 0.0)
+        moving += bool(np.all(np.abs(tw) > 0.0))
+    # every state moves except, on a fresh simulation (this test first on its xdist worker), the first:
+    # after one mj_step from rest the derived velocities still describe the resting start
+    assert moving >= 299

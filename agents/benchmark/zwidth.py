@@ -66,6 +66,7 @@ from .optional import has_image_extraction  # noqa: E402
 from .zwidth_protocol import (CONTROLLERS, DEFAULT_B, ENCODER_BOUNDARY_K, ENCODER_SOURCES,  # noqa: E402,F401
                               HANDS, PROTOCOL, QUICK_SOURCES, SLOW_SOURCES, SOURCES, VISION_ONLY_SOURCES, Protocol,
                               Rig, all_sources, available_controllers, b_label, curve, evaluate, k_grid, ramp_push)
+from .zwidth_targets import target_summary  # noqa: E402
 
 # ---- command line ----------------------------------------------------------------------
 
@@ -94,36 +95,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="PredictorParams.lead_s (s) for the vision*_predicted rows (default: the source's, 0)")
     parser.add_argument("--skip-ramp-push", action="store_true",
                         help="skip the controllers benchmark's ramp push table")
-
-
-def target_summary(kmax_rows: list[dict], k_top: float = math.inf) -> list[str]:
-    """Issue 10's Z-width target: the best vision-only row's K_max at the default B against the encoder
-    source's (same device setting and hand, best controller of each). One line without passivity
-    control, and, where the rows have them, one with the passivity controllers too: they are passive
-    by construction at the motors, not at the user port (held frames stop at a few kN/m), and are
-    scored by their transparency as well (``transparency.md``). ``k_top``: the grid's largest K; a
-    K_max there reads ``>=`` (passive over the whole grid) and the ratio is within the protocol's range."""
-    key, out = f"kmax_{b_label(DEFAULT_B)}", []
-
-    def fk(x: float) -> str:
-        return f">= {x:,.0f}" if x >= k_top else f"{x:,.0f}"
-
-    for dev, hand in dict.fromkeys((r["device"], r["hand"]) for r in kmax_rows):
-        cell = [r for r in kmax_rows if (r["device"], r["hand"]) == (dev, hand)]
-        plain = [r for r in cell if not CONTROLLERS[r["controller"]].get("passivity")]
-        for label, rows in (("", plain), (" with passivity control", cell if len(plain) < len(cell) else [])):
-            enc = [r for r in rows if r["source"] == "encoder"]
-            vis = [r for r in rows if r["source"] in VISION_ONLY_SOURCES]
-            if not enc or not vis:
-                continue
-            e, v = max(enc, key=lambda r: r[key]), max(vis, key=lambda r: r[key])
-            ratio = v[key] / e[key] if e[key] > 0 else math.nan
-            top = " within the grid" if e[key] >= k_top else ""
-            out.append(f"- Z-width target{label} ({dev} device, {hand} hand, B = {DEFAULT_B:g} N s/m): best "
-                       f"vision-only {v['source']} / {v['controller']} {fk(v[key])} N/m vs encoder / "
-                       f"{e['controller']} {fk(e[key])} N/m: {100 * ratio:.0f} %{top} "
-                       f"({'met' if ratio >= 0.5 else 'missed'}, target >= 50 %)")
-    return out
 
 
 def run(args: argparse.Namespace) -> int:

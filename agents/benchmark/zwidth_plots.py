@@ -94,8 +94,8 @@ def main(argv=None) -> int:
             ap.error(f"{src} has no rows")
         rows += r
         b_values.update(b)
-    from .zwidth import target_summary
     from .zwidth_protocol import K_RANGE
+    from .zwidth_targets import target_summary
 
     for line in target_summary(rows, K_RANGE[1]):
         print(line)
