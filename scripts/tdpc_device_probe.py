@@ -1,4 +1,4 @@
-"""Why ``tdpc`` is not passive on the typical device with vision sources (docs/zwidth.md, session 14).
+"""``tdpc``'s observer against the energy at the user port on the typical device (docs/zwidth.md, sessions 14-15).
 
     python scripts/tdpc_device_probe.py "vision paper" 2742 [--off belt_compliance backlash ...]
 
@@ -8,7 +8,8 @@ tap and ramp-push episodes, seed 0) with ``passivity_control="tdpc"`` on the typ
 ``--device none`` for the nominal device). Per episode: the energy created at the user port (mJ,
 ``max(0, -min E_user)``), the passivity observer's energy at the motors (``info["passivity_energy_j"]``:
 its minimum and end, mJ) and the largest variable damping the controller added (N s/m). A passivity
-observer that stays >= 0 while the user port creates energy is blind to what lies between the two ports.
+observer that stays >= 0 while the user port creates energy is blind to what lies between the two ports
+(session 14: the belt twist read one step early, fixed in ``mepam_env.device.encoders`` in session 15).
 """
 
 from __future__ import annotations
