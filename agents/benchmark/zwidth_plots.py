@@ -1,8 +1,9 @@
 """Figures of the ``zwidth`` mode (matplotlib, Agg): the largest passive K against B, one curve per
 pose source, one PNG per controller x hand (``zwidth_<controller>_<hand>.png``).
 
-Re-plot a finished run from its ``kmax.csv`` (e.g. after a change of style, or to merge runs that
-were split by controller or hand): ``python -m agents.benchmark.zwidth_plots RESULTS_DIR [--out DIR]``.
+Re-plot finished runs from their ``kmax.csv`` (e.g. after a change of style, or to merge runs that
+were split by controller or hand) and print the Z-width target lines of their rows pooled:
+``python -m agents.benchmark.zwidth_plots RESULTS_DIR [RESULTS_DIR ...] [--out DIR] [--no-plots]``.
 """
 
 from __future__ import annotations
@@ -15,6 +16,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+from .zwidth_protocol import K_RANGE  # noqa: E402
+from .zwidth_targets import target_summary  # noqa: E402
 
 
 def plot_zwidth(rows: list[dict], b_values: list[float], out: Path, b_device_ns_per_m: float | None = None,
@@ -94,9 +98,6 @@ def main(argv=None) -> int:
             ap.error(f"{src} has no rows")
         rows += r
         b_values.update(b)
-    from .zwidth_protocol import K_RANGE
-    from .zwidth_targets import target_summary
-
     for line in target_summary(rows, K_RANGE[1]):
         print(line)
     if args.no_plots:
