@@ -100,6 +100,29 @@ def test_belt_twist_is_read_at_the_sampling_instant(base_device):
     assert w_enc - w_joint - stored == pytest.approx(settling, rel=0.05)
 
 
+@pytest.mark.parametrize("path", ["step", "step_clipped"])
+def test_drive_at_sample_is_the_step_before_the_last(base_device, path):
+    """``MEPaMSim.drive_at_sample`` after a physics step holds the previous step's motor torques and joint
+    accelerations (exactly: copies), on the validated and the control loop's stepping path; at rest after
+    ``set_pose``; not tracked until ``record_drive``."""
+    sim = MEPaMSim(device=base_device)
+    assert not sim.records_drive and not sim.drive_at_sample.any()
+    sim.record_drive()
+    m, d, act = sim.model, sim.data, sim.physics.actuator_ids
+    dofs = [int(m.jnt_dofadr[int(m.actuator_trnid[a, 0])]) for a in act]
+    rng = np.random.default_rng(3)
+    prev = None
+    for _ in range(20):
+        getattr(sim, path)(sim.static_torques() + rng.normal(0.0, 0.02, 6))
+        if prev is not None:
+            assert np.array_equal(sim.drive_at_sample[0], prev[0]) and np.array_equal(sim.drive_at_sample[1], prev[1])
+        prev = (d.actuator_force[act].copy(), d.qacc[dofs].copy())
+    assert np.abs(prev[0]).max() > 0.01  # the torques were not zero
+    sim.reset()
+    assert np.array_equal(sim.drive_at_sample[0], d.actuator_force[act])  # the rest state's own (ctrl = 0)
+    sim.close()
+
+
 def test_belt_is_a_series_spring_in_closed_loop(base_device):
     dev = replace(base_device, encoder_counts_per_rev=0, backlash_rad=0.0, hinge_clearance_m=0.0,
                   joint_clearance_m=0.0)

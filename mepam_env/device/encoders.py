@@ -11,8 +11,8 @@ quantised (a real drive differentiates the counts; the control loop uses MuJoCo'
 
 Timing. After ``mj_step`` MuJoCo's actuator lengths are those of the state at the *start* of the
 last physics step, so the reading pairs that angle with the belt torque at the same instant: the
-torque of the step that *ended* there (``sim.drive_at_sample``, recorded before each step), not the
-last step's ``actuator_force``, which was applied after the sample. The twist of a belt with a rotor
+torque of the step that *ended* there (``sim.drive_at_sample``, kept from the step before the
+last), not the last step's ``actuator_force``, which was applied after the sample. The twist of a belt with a rotor
 is continuous in time, so at the sampling instant it is still the old torque's. The motors' work
 on the encoder motion, ``W = sum_k tau_k . (q_(k+1) - q_k)`` with ``tau_k`` the torque over the
 sampled interval (the passivity observer's ``-E_obs``, ``control.passivity``), then has the belt's

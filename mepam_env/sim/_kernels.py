@@ -99,10 +99,13 @@ def hand_forces(state, ids, uses_arm, cvel, subtree_com, xipos, xpos, xquat, moc
 
 @njit(cache=True)
 def sample_drive(actuator_force, qacc, act, dofs, out):
-    """``out[0] = actuator_force[act]``, ``out[1] = qacc[dofs]`` (``MEPaMSim.drive_at_sample``)."""
+    """After a physics step (``MEPaMSim.drive_at_sample``): ``out[0] <- out[1]`` (the step before), then
+    ``out[1, 0] = actuator_force[act]``, ``out[1, 1] = qacc[dofs]`` (the step just done)."""
     for i in range(act.shape[0]):
-        out[0, i] = actuator_force[act[i]]
-        out[1, i] = qacc[dofs[i]]
+        out[0, 0, i] = out[1, 0, i]
+        out[0, 1, i] = out[1, 1, i]
+        out[1, 0, i] = actuator_force[act[i]]
+        out[1, 1, i] = qacc[dofs[i]]
 
 
 @njit(cache=True)

@@ -106,13 +106,15 @@ class MEPaMSim:
         self._leg_groups: dict[tuple, int] = {}
         dofs = [int(m.jnt_dofadr[int(m.actuator_trnid[int(a), 0])]) for a in ids]
         self._drive_ids = (np.asarray(ids, dtype=np.int64), np.array(dofs, dtype=np.int64))
-        self.drive_at_sample = np.zeros((2, 6))
+        self._drive = np.zeros((2, 2, 6))  # [0]: the step before the last, [1]: the last step
+        self.drive_at_sample = self._drive[0]
         """Motor torques (row 0, N m) and actuated-joint accelerations (row 1, rad/s^2) of the physics
         step that *ended* at the state the sensors show (after ``mj_step`` they show the state at the
         start of the last step, so this is the step before it): what the belt carried at the encoders'
-        sampling instant (:class:`~mepam_env.device.Encoders`). Kept up to date only after
-        :meth:`record_drive`; at rest after :meth:`set_pose` and :meth:`set_state` (this state's own
-        ``actuator_force`` and ``qacc``)."""
+        sampling instant (:class:`~mepam_env.device.Encoders`). Each step's values are kept right after
+        it (an ``mj_forward`` in between, e.g. :meth:`static_torques`, does not change them). Kept up to
+        date only after :meth:`record_drive`; at rest after :meth:`set_pose` and :meth:`set_state` (this
+        state's own ``actuator_force`` and ``qacc``). A view: do not write to it."""
         self.records_drive = False
         self.set_pose(home_pose(self.params))
 
@@ -156,19 +158,26 @@ class MEPaMSim:
         mujoco.mj_forward(self.model, d)
         self._update_hand_forces()
         mujoco.mj_forward(self.model, d)
-        self._sample_drive()
+        self._rest_drive()
         return q
 
     def record_drive(self) -> None:
-        """Keep :attr:`drive_at_sample` up to date from now on (one compiled gather before every
+        """Keep :attr:`drive_at_sample` up to date from now on (one compiled gather after every
         physics step); the encoders of a true device with belts ask for it."""
         self.records_drive = True
-        self._sample_drive()
+        self._rest_drive()
 
-    def _sample_drive(self) -> None:
+    def _rest_drive(self) -> None:
+        """Both steps' rows = this state's own (at rest: nothing drove it here)."""
         if self.records_drive:
             act, dofs = self._drive_ids
-            _kernels.sample_drive(self.data.actuator_force, self.data.qacc, act, dofs, self.drive_at_sample)
+            _kernels.sample_drive(self.data.actuator_force, self.data.qacc, act, dofs, self._drive)
+            self._drive[0] = self._drive[1]
+
+    def _step_drive(self) -> None:
+        if self.records_drive:
+            act, dofs = self._drive_ids
+            _kernels.sample_drive(self.data.actuator_force, self.data.qacc, act, dofs, self._drive)
 
     def get_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Everything needed to restore the simulation: MuJoCo's integration state
@@ -186,7 +195,7 @@ class MEPaMSim:
         self._user_wrench[:] = user_wrench
         self._anchor_vel[:] = anchor_vel
         mujoco.mj_forward(self.model, self.data)
-        self._sample_drive()
+        self._rest_drive()
 
     # ---- named queries (one implementation each, in :class:`Physics`) ----------------
     def platform_pose(self) -> Pose:
@@ -294,16 +303,16 @@ class MEPaMSim:
         if not self._uses_arm:  # applied wrench constant over the step: plain mj_step
             self._update_hand_forces()
             for _ in range(int(n)):
-                self._sample_drive()
                 mujoco.mj_step(m, d)
+                self._step_drive()
                 if play is not None:
                     play.update()
             return
         for _ in range(int(n)):  # arm spring from this step's positions and velocities
-            self._sample_drive()
             mujoco.mj_step1(m, d)
             self._update_hand_forces()
             mujoco.mj_step2(m, d)
+            self._step_drive()
             if play is not None:
                 play.update()
 
@@ -316,14 +325,14 @@ class MEPaMSim:
         m, d, play = self.model, self.data, self.device_play
         hs, ids, arm = self._hand_state, self._hand_ids, self._uses_arm
         cv, sc, xi, xp, xq, mp, mq, xf = self._hand_arrays
-        rec, drive = self.records_drive, self.drive_at_sample
+        rec, drive = self.records_drive, self._drive
         act, dofs = self._drive_ids
         for _ in range(n):
-            if rec:  # the belt torque of the step that ends where this step's sensors sample
-                _kernels.sample_drive(d.actuator_force, d.qacc, act, dofs, drive)
             mujoco.mj_step1(m, d)
             _kernels.hand_forces(hs, ids, arm, cv, sc, xi, xp, xq, mp, mq, xf)  # = _update_hand_forces
             mujoco.mj_step2(m, d)
+            if rec:  # keep this step's drive; the previous one's is what the sensors' instant saw
+                _kernels.sample_drive(d.actuator_force, d.qacc, act, dofs, drive)
             if play is not None:
                 play.update()
 
@@ -516,7 +525,7 @@ class MEPaMSim:
         return {"params": self.params, "camera": self.camera, "hand": self.hand, "options": self.options,
                 "device": self.device,
                 "data": self.data, "user_wrench": self._user_wrench.copy(), "anchor_vel": self._anchor_vel.copy(),
-                "records_drive": self.records_drive, "drive_at_sample": self.drive_at_sample.copy(),
+                "records_drive": self.records_drive, "drive": self._drive.copy(),
                 "play": None if self.device_play is None else self.device_play.get_state()}
 
     def __setstate__(self, state: dict) -> None:
@@ -525,7 +534,7 @@ class MEPaMSim:
         self._user_wrench[:] = state["user_wrench"]
         self._anchor_vel[:] = state["anchor_vel"]
         self.records_drive = bool(state.get("records_drive", False))
-        self.drive_at_sample[:] = state.get("drive_at_sample", 0.0)
+        self._drive[:] = state.get("drive", 0.0)
         if self.device_play is not None and state.get("play") is not None:
             self.device_play.set_state(state["play"])
 
