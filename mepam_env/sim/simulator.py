@@ -167,17 +167,16 @@ class MEPaMSim:
         self.records_drive = True
         self._rest_drive()
 
+    def _step_drive(self) -> None:
+        """After a physics step: the last step's row moves to :attr:`drive_at_sample`, this one's is kept."""
+        if self.records_drive:
+            act, dofs = self._drive_ids
+            _kernels.sample_drive(self.data.actuator_force, self.data.qacc, act, dofs, self._drive)
+
     def _rest_drive(self) -> None:
         """Both steps' rows = this state's own (at rest: nothing drove it here)."""
-        if self.records_drive:
-            act, dofs = self._drive_ids
-            _kernels.sample_drive(self.data.actuator_force, self.data.qacc, act, dofs, self._drive)
-            self._drive[0] = self._drive[1]
-
-    def _step_drive(self) -> None:
-        if self.records_drive:
-            act, dofs = self._drive_ids
-            _kernels.sample_drive(self.data.actuator_force, self.data.qacc, act, dofs, self._drive)
+        self._step_drive()
+        self._drive[0] = self._drive[1]
 
     def get_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Everything needed to restore the simulation: MuJoCo's integration state
