@@ -60,7 +60,7 @@ def test_held_noise_starts_at_gsde_per_step_std():
     from agents.config import ConfigError
     from agents.rllib.gsde_std import fresh_gsde_policy, self_normalised, zero_action_obs
 
-    cfg, sec = load_rllib_config("ppo_residual_plucker")
+    cfg, sec = load_rllib_config("ppo_residual_plucker", ["rllib.sde_noise=held"])
     got = np.exp(held_noise_log_std(cfg, sec))
     policy = fresh_gsde_policy(cfg, cfg.seed).policy
     obs = torch.as_tensor(self_normalised(zero_action_obs(cfg, 400)))
@@ -71,15 +71,17 @@ def test_held_noise_starts_at_gsde_per_step_std():
     want = np.sqrt(sigma ** 2 * (lat ** 2).sum(axis=1) + 1e-6).mean()
     assert got.shape == (6,)
     np.testing.assert_allclose(got, want, rtol=1e-6)  # float32 network, 64 features
-    cfg_raw, sec_raw = load_rllib_config("ppo_residual_plucker", ["rllib.held_noise_std=log_std_init"])
+    cfg_raw, sec_raw = load_rllib_config("ppo_residual_plucker", ["rllib.sde_noise=held",
+                                                                  "rllib.held_noise_std=log_std_init"])
     assert held_noise_log_std(cfg_raw, sec_raw) is None
     with pytest.raises(ConfigError, match="rllib.held_noise_std"):
         load_rllib_config("ppo_residual_plucker", ["rllib.held_noise_std=big"])
 
 
 HOLD = 8  # noise held for 8 env steps; episodes of 50 steps (0.05 s at 1 kHz): 6 full blocks + 2 steps
-HELD = ["rllib.num_env_runners=0", "rllib.num_envs_per_env_runner=2", f"hyperparams.sde_sample_freq={HOLD}",
-        "env_kwargs.episode_length_s=0.05"]
+RUNNER = ["rllib.num_env_runners=0", "rllib.num_envs_per_env_runner=2", f"hyperparams.sde_sample_freq={HOLD}",
+          "env_kwargs.episode_length_s=0.05"]
+HELD = [*RUNNER, "rllib.sde_noise=held"]
 
 
 def _runner(overrides=HELD, worker_index=0):
@@ -208,7 +210,7 @@ def test_one_ppo_iteration_two_runners_checkpoint_and_evaluation(local_ray, tmp_
     from agents.rllib.callbacks import SUM_KEYS
     from agents.rllib.train import write_run_files
 
-    cfg, sec = load_rllib_config("ppo_residual_plucker", SMOKE)
+    cfg, sec = load_rllib_config("ppo_residual_plucker", [*SMOKE, "rllib.sde_noise=held"])  # gSDE's: below
     algo = build_algo_config(cfg, sec).build_algo()
     try:
         assert algo.env_runner_group.num_remote_env_runners() == 2
@@ -296,3 +298,131 @@ def test_cli_bad_input_one_line_exit_2(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert rc == 2 and len(err) == 1 and err[0].startswith("error: ") and key in err[0], (extra, err)
         assert not out.exists()
+
+
+GSDE = ["rllib.sde_noise=state_dependent"]
+
+
+def _noise_piece(runner):
+    from agents.rllib.noise import HeldGaussianNoise
+
+    (piece,) = [c for c in runner._module_to_env.connectors if isinstance(c, HeldGaussianNoise)]
+    return piece
+
+
+def test_gsde_module_std_is_sb3s_state_dependent_std():
+    """rllib.sde_noise: state_dependent -> the gSDE module: its per-step std is SB3's
+    ``StateDependentNoiseDistribution`` (full_std, features not learnt) std for the same mean, feature log
+    std L and features, with L random (a transposed or mis-indexed L would differ); the features it exposes
+    are the pi head's input (the head maps them to the mean); L starts at log_std_init; no free log std and
+    no measured initial std; a bad value is refused naming the key."""
+    import torch
+    from ray.rllib.core.columns import Columns
+    from stable_baselines3.common.distributions import StateDependentNoiseDistribution
+
+    from agents.config import ConfigError
+    from agents.rllib.gsde import LATENT, GSDEPPOTorchRLModule
+
+    cfg, sec = load_rllib_config("ppo_residual_plucker")  # the default for use_sde
+    assert sec.sde_noise == "state_dependent" and held_noise_log_std(cfg, sec) is None
+    runner = _runner(RUNNER + GSDE)
+    try:
+        module = runner.module
+        assert isinstance(module, GSDEPPOTorchRLModule) and not hasattr(module.pi, "log_std")
+        n_act = module.action_space.shape[0]
+        assert module.gsde_log_std.shape == (cfg.policy_kwargs["net_arch"]["pi"][-1], n_act)
+        np.testing.assert_array_equal(module.gsde_log_std.detach().numpy(), cfg.policy_kwargs["log_std_init"])
+        rng = np.random.default_rng(3)
+        with torch.no_grad():
+            module.gsde_log_std.copy_(torch.as_tensor(rng.uniform(-4.0, -1.0, module.gsde_log_std.shape)))
+            obs = torch.as_tensor(rng.normal(0.0, 1.0, (16, *module.observation_space.shape)), dtype=torch.float32)
+            out = module.forward_exploration({Columns.OBS: obs})
+            mean, log_std = torch.split(out[Columns.ACTION_DIST_INPUTS], n_act, dim=-1)
+            z = out[LATENT]
+            np.testing.assert_allclose(module.pi(z)[:, :n_act].numpy(), mean.numpy(), rtol=1e-6, atol=1e-7)
+            sb3 = StateDependentNoiseDistribution(n_act, full_std=True, use_expln=False, learn_features=False)
+            sb3.proba_distribution(mean, module.gsde_log_std, z)
+            np.testing.assert_allclose(np.exp(log_std.numpy()), sb3.distribution.stddev.numpy(), rtol=1e-5)
+            assert np.ptp(log_std.numpy(), axis=0).min() > 1e-3  # state-dependent: varies over the states
+    finally:
+        runner.stop()
+    with pytest.raises(ConfigError, match="rllib.sde_noise"):
+        load_rllib_config("ppo_residual_plucker", ["rllib.sde_noise=white"])
+
+
+def test_gsde_noise_on_a_real_env_runner():
+    """The gSDE noise piece on a real env runner: in each slot's current block the emitted action is
+    ``mean + z(s) @ (E * exp(L))`` with the piece's held standard-normal E (64 x 6), recomputed here from
+    the stored features; the step before the block does not fit that E (re-drawn at the block start); the
+    per-step std of the dist inputs is ``sqrt(z^2 @ exp(2L) + 1e-6)`` of the stored features; logp is
+    the per-step Gaussian's (torch's Normal); E's entries are standard normal."""
+    import torch
+    from ray.rllib.core.columns import Columns
+
+    from agents.rllib.gsde import LATENT
+
+    runner = _runner(RUNNER + GSDE)
+    try:
+        episodes = runner.sample(num_timesteps=2 * 45, explore=True)  # 45 steps per slot: t = 40..44 last block
+        piece = _noise_piece(runner)
+        sigma = np.exp(runner.module.gsde_log_std.detach().numpy().astype(np.float64))
+        eps = np.array([piece._eps[i] for i in sorted(piece._eps)])
+        assert eps.shape == (2, *sigma.shape)
+        assert abs(eps.mean()) < 0.1 and 0.9 < eps.std() < 1.1  # 768 standard-normal draws
+        slot_of = {id_: i for i, id_ in enumerate(e.id_ for e in runner._ongoing_episodes)}
+        checked = 0
+        for e in episodes:
+            if e.id_ not in slot_of or e.t != 45:
+                continue
+            z = np.asarray(e.get_extra_model_outputs(LATENT), np.float64)
+            d = np.asarray(e.get_extra_model_outputs(Columns.ACTION_DIST_INPUTS), np.float64)
+            a = np.asarray(e.get_actions(), np.float64)
+            mean, log_std = np.split(d, 2, axis=-1)
+            np.testing.assert_allclose(np.exp(2 * log_std), (z ** 2) @ sigma ** 2 + 1e-6, rtol=1e-4)
+            w = eps[slot_of[e.id_]] * sigma
+            t = np.arange(e.t_started, e.t)
+            block = t >= (t[-1] // HOLD) * HOLD
+            np.testing.assert_allclose(a[block] - mean[block], z[block] @ w, atol=1e-5)  # float32 actions
+            before = np.flatnonzero(~block)[-1]
+            assert np.abs(a[before] - mean[before] - z[before] @ w).max() > 1e-3
+            want = torch.distributions.Normal(torch.as_tensor(mean), torch.as_tensor(np.exp(log_std))).log_prob(
+                torch.as_tensor(a)).sum(-1).numpy()
+            np.testing.assert_allclose(np.asarray(e.get_extra_model_outputs(Columns.ACTION_LOGP)), want,
+                                       rtol=1e-5, atol=1e-4)
+            checked += 1
+        assert checked == 2
+    finally:
+        runner.stop()
+
+
+def test_gsde_ppo_iteration_learns_feature_std_and_reloads(local_ray, tmp_path):
+    """One PPO iteration with the gSDE module (2 env runners): PPO's loss reaches L (the feature log std
+    changes), the env runners act with the learner's weights, and the saved checkpoint reloads as the
+    gSDE module whose deterministic action is the live module's mean."""
+    import torch
+    from ray.rllib.core.columns import Columns
+
+    from agents.rllib.algo import build_algo_config
+    from agents.rllib.gsde import GSDEPPOTorchRLModule
+
+    cfg, sec = load_rllib_config("ppo_residual_plucker", SMOKE + GSDE)
+    algo = build_algo_config(cfg, sec).build_algo()
+    try:
+        before = algo.get_module().gsde_log_std.detach().clone().numpy()
+        algo.train()
+        live = algo.get_module()
+        after = live.gsde_log_std.detach().clone().numpy()
+        (learned,) = [r.get() for r in algo.learner_group.foreach_learner(
+            lambda lr: lr.module["default_policy"].gsde_log_std.detach().clone().numpy())]
+        algo.save_to_path(str(tmp_path / CHECKPOINT_DIR))
+        obs = torch.as_tensor(np.random.default_rng(0).normal(0, 1, (4, *live.observation_space.shape)),
+                              dtype=torch.float32)
+        with torch.no_grad():
+            want = live.forward_inference({Columns.OBS: obs})[Columns.ACTION_DIST_INPUTS][:, :6].numpy()
+    finally:
+        algo.stop()
+    np.testing.assert_array_equal(after, learned)
+    assert np.abs(after - before).max() > 1e-6  # gradient reached the feature log std
+    policy = RLlibPolicy.from_checkpoint(tmp_path / CHECKPOINT_DIR)
+    assert isinstance(policy.module, GSDEPPOTorchRLModule)
+    np.testing.assert_allclose(policy.actions_of_filtered(obs.numpy()), want, atol=1e-6)

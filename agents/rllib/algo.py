@@ -4,7 +4,8 @@
 :func:`agents.rllib.config.make_rllib_env` with the run's env kwargs), ``env_runners`` (runners, envs per
 runner, fractional CPUs, rollout fragment, the ``MeanStdFilter`` observation normalisation, the held
 exploration noise of :mod:`agents.rllib.noise` for ``use_sde``), ``training``
-(:func:`agents.rllib.config.rllib_training`), ``rl_module`` (``DefaultModelConfig``), ``resources``,
+(:func:`agents.rllib.config.rllib_training`), ``rl_module`` (``DefaultModelConfig``; gSDE's module of
+:mod:`agents.rllib.gsde` for ``rllib.sde_noise: state_dependent``), ``resources``,
 ``callbacks`` and ``debugging(seed=...)``.
 """
 
@@ -13,7 +14,7 @@ from __future__ import annotations
 from ..config import RunConfig
 from .callbacks import MEPaMCallback
 from .config import (ENV_NAME, RLlibSection, env_config, exploration, held_noise_log_std, make_rllib_env, model_config,
-                     rllib_training)
+                     rllib_training, state_dependent)
 
 
 SAMPLE_TIMEOUT_S = 3600.0
@@ -61,7 +62,8 @@ def build_algo_config(cfg: RunConfig, section: RLlibSection):
     if ex is not None:  # SB3's gSDE keys: held exploration noise in the module-to-env pipeline
         from .noise import HeldNoiseFactory
 
-        runner_kw["module_to_env_connector"] = HeldNoiseFactory(ex["hold_steps"], cfg.seed)
+        runner_kw["module_to_env_connector"] = HeldNoiseFactory(ex["hold_steps"], cfg.seed,
+                                                                state_dependent=state_dependent(cfg, section))
     conf = conf.env_runners(**runner_kw)
     mc = model_config(cfg)
     extra = {k: mc.pop(k) for k in [k for k in mc if k.startswith("_")]}  # read by MEPaMCallback
@@ -69,7 +71,16 @@ def build_algo_config(cfg: RunConfig, section: RLlibSection):
     if held is not None:  # the held noise starts at gSDE's per-step std (rllib.held_noise_std: gsde)
         extra["_log_std_init"] = held
     conf = conf.training(**rllib_training(cfg, section))
-    conf = conf.rl_module(model_config={**vars(DefaultModelConfig(**mc)), **extra})
+    module_kw = {}
+    if state_dependent(cfg, section):  # gSDE: its module, the pi head without a free log std
+        from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+
+        from .gsde import GSDEPPOTorchRLModule
+
+        mc["free_log_std"] = False
+        extra.pop("_pi_output_scale", None)  # the module starts with SB3's orthogonal init itself
+        module_kw["rl_module_spec"] = RLModuleSpec(module_class=GSDEPPOTorchRLModule)
+    conf = conf.rl_module(model_config={**vars(DefaultModelConfig(**mc)), **extra}, **module_kw)
     conf = conf.resources(num_cpus_for_main_process=section.num_cpus_for_main_process)
     conf = conf.learners(num_learners=0)
     conf = conf.callbacks(MEPaMCallback)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from functools import partial
 
+import numpy as np
 from ray.rllib.callbacks.callbacks import RLlibCallback
 
 SUM_KEYS = ("mepam_force_sq_sum", "mepam_moment_sq_sum", "mepam_steps")
@@ -56,13 +57,17 @@ def init_policy_head(learner, log_std_init=None, output_scale: float | None = No
 
     module = learner.module["default_policy"]
     with torch.no_grad():
-        if log_std_init is not None:
+        if log_std_init is not None and hasattr(module, "gsde_log_std"):  # gSDE: L, (features x actions)
+            module.gsde_log_std.fill_(float(np.mean(log_std_init)))
+        elif log_std_init is not None:
             module.pi.log_std.copy_(torch.as_tensor(log_std_init, dtype=module.pi.log_std.dtype).expand_as(
                 module.pi.log_std))  # FreeLogStdMLPHead's parameter
         if output_scale is not None:
             last = [m for m in module.pi.net.modules() if isinstance(m, torch.nn.Linear)][-1]
             last.weight.mul_(float(output_scale))
             last.bias.zero_()
+        if hasattr(module, "gsde_log_std"):
+            return float(module.gsde_log_std.mean())
         return float(module.pi.log_std.mean()) if hasattr(module.pi, "log_std") else float("nan")
 
 

@@ -8,8 +8,9 @@ envs per runner, CPUs per runner and for the main process, and raw RLlib ``train
 off before the rest is parsed by :func:`agents.config.parse_config`.
 
 The name mapping (the table in docs/ray.md) is :data:`PPO_NAMES` / :data:`SAC_NAMES`; PPO's gSDE keys
-(``use_sde``, ``sde_sample_freq``) become the held exploration noise of :mod:`agents.rllib.noise`
-(:func:`exploration`); keys with no RLlib counterpart are either dropped with a note (:data:`DROPPED`,
+(``use_sde``, ``sde_sample_freq``) become SB3's gSDE (:mod:`agents.rllib.gsde`, the default
+``rllib.sde_noise: state_dependent``) or a held state-independent noise, both drawn by the connector piece
+of :mod:`agents.rllib.noise` (:func:`exploration`, :func:`state_dependent`); keys with no RLlib counterpart are either dropped with a note (:data:`DROPPED`,
 e.g. gSDE for SAC) or refused with a :class:`agents.config.ConfigError` naming the key.
 """
 
@@ -79,6 +80,14 @@ HELD_NOISE_STD = {
 }
 """``rllib.held_noise_std``: where PPO's held exploration noise (``use_sde: true``) takes its initial std."""
 
+SDE_NOISE = {
+    "held": "a held state-independent Gaussian: mean + exp(log_std) * eps, eps held per env slot "
+            "(agents.rllib.noise), its log std a free parameter started at held_noise_std",
+    "state_dependent": "SB3's gSDE: mean + z(s) @ W, W held per env slot, its log std a learnt "
+                       "(features x actions) matrix started at log_std_init (agents.rllib.gsde)",
+}
+"""``rllib.sde_noise``: what PPO's ``use_sde: true`` becomes on the RLlib path."""
+
 ACTIVATIONS = {"tanh": "tanh", "relu": "relu", "elu": "elu", "silu": "silu", "identity": "linear"}
 """``policy_kwargs.activation_fn`` -> ``DefaultModelConfig.fcnet_activation``."""
 
@@ -93,7 +102,8 @@ class RLlibSection:
     num_cpus_for_main_process: float = 1.0  # the driver with the local learner
     rollout_fragment_length: Any = "auto"  # int or "auto" (train batch / all envs)
     training: dict = field(default_factory=dict)  # raw RLlib training() keys, applied last (RLlib's names)
-    held_noise_std: str = "gsde"  # PPO with use_sde: the held noise's initial std (HELD_NOISE_STD)
+    held_noise_std: str = "gsde"  # sde_noise held: the held noise's initial std (HELD_NOISE_STD)
+    sde_noise: str = "state_dependent"  # PPO with use_sde: gSDE's state-dependent noise or the held one (SDE_NOISE)
 
     def runners(self, cfg: RunConfig) -> int:
         return cfg.n_envs if self.num_env_runners is None else self.num_env_runners
@@ -134,6 +144,8 @@ def parse_section(d: Mapping) -> RLlibSection:
         raise ConfigError(f"rllib.training must be a mapping of RLlib training() keys, got {s.training!r}")
     if s.held_noise_std not in HELD_NOISE_STD:
         raise ConfigError(f"rllib.held_noise_std must be one of {sorted(HELD_NOISE_STD)}, got {s.held_noise_std!r}")
+    if s.sde_noise not in SDE_NOISE:
+        raise ConfigError(f"rllib.sde_noise must be one of {sorted(SDE_NOISE)}, got {s.sde_noise!r}")
     return s
 
 
@@ -256,8 +268,8 @@ def rllib_training(cfg: RunConfig, section: RLlibSection) -> dict:
 
 
 def exploration(cfg: RunConfig) -> dict | None:
-    """PPO's exploration noise from SB3's gSDE keys: ``use_sde: true`` -> the held Gaussian noise of
-    :mod:`agents.rllib.noise`, re-drawn every ``sde_sample_freq`` env steps and at every episode start
+    """PPO's exploration noise from SB3's gSDE keys: ``use_sde: true`` -> the held noise of
+    :mod:`agents.rllib.noise` (gSDE's or a state-independent one: :func:`state_dependent`), re-drawn every ``sde_sample_freq`` env steps and at every episode start
     (``sde_sample_freq <= 0``, SB3's default -1: once per rollout in SB3, here once per episode:
     ``hold_steps: None``).
     None: RLlib's white per-step Gaussian (``use_sde`` false or absent, or SAC)."""
@@ -274,6 +286,13 @@ def exploration(cfg: RunConfig) -> dict | None:
     return {"type": "HeldGaussianNoise", "hold_steps": int(freq) if freq >= 1 else None}
 
 
+def state_dependent(cfg: RunConfig, section: RLlibSection) -> bool:
+    """PPO with ``use_sde: true`` and ``rllib.sde_noise: state_dependent``: gSDE's module and noise
+    (:mod:`agents.rllib.gsde`), whose log std is a (features x actions) matrix started at
+    ``policy_kwargs.log_std_init`` (no free log std, no measured initial std)."""
+    return exploration(cfg) is not None and section.sde_noise == "state_dependent"
+
+
 def held_noise_log_std(cfg: RunConfig, section: RLlibSection) -> list[float] | None:
     """The initial per-dim log std of PPO's held exploration noise, or None (no held noise, no
     ``log_std_init``, or ``rllib.held_noise_std: log_std_init``: the model config's scalar stays).
@@ -283,7 +302,8 @@ def held_noise_log_std(cfg: RunConfig, section: RLlibSection) -> list[float] | N
     epsilon in the variance), state-dependent and, for the shipped config, ~4x ``exp(log_std_init)``. The held noise's std is state-independent, so it starts at
     gSDE's std averaged over the states of a zero-action episode, measured on the fresh SB3 policy of the
     same config and seed (a few seconds: an SB3 policy and a 400-step episode)."""
-    if exploration(cfg) is None or "log_std_init" not in cfg.policy_kwargs or section.held_noise_std != "gsde":
+    if exploration(cfg) is None or "log_std_init" not in cfg.policy_kwargs or section.held_noise_std != "gsde" \
+            or state_dependent(cfg, section):
         return None
     key = json.dumps(cfg.to_dict(), sort_keys=True, default=str)  # once per process (run files, then algo)
     if key not in _HELD_LOG_STD:

@@ -25,6 +25,12 @@ mean). Difference from gSDE: gSDE's noise is ``eps`` times the policy's last hid
 (state-dependent, re-sampled at a rollout's start and every ``sde_sample_freq`` rollout steps, not at an
 episode start); here it is a held state-independent ``eps`` (per-step std = the policy's ``log_std``).
 
+With ``state_dependent=True`` (``rllib.sde_noise: state_dependent``) the piece is SB3's gSDE: the held
+draw is a standard-normal matrix ``E`` (features x actions) per env slot and the action is
+``mean + z(s) @ (E * exp(L))``, with the module's detached policy features ``z(s)`` (its
+:data:`agents.rllib.gsde.LATENT` output) and feature log std ``L`` (:mod:`agents.rllib.gsde`); ``logp`` is
+again the per-step Gaussian's, whose std the module computes from ``z(s)`` and ``L``.
+
 Seed: one ``numpy.random.Generator`` per env runner, from ``SeedSequence([config.seed, worker_index])``
 (``config.seed`` + ``worker_index`` is the env runner's seed in RLlib). The factory that builds the
 piece runs inside the env runner's constructor right after :meth:`agents.rllib.callbacks.MEPaMCallback.
@@ -42,6 +48,8 @@ from typing import Any
 import numpy as np
 from ray.rllib.connectors.connector_v2 import ConnectorV2
 from ray.rllib.core.columns import Columns
+
+from .gsde import LATENT, gsde_noise
 
 LOG_2PI = math.log(2.0 * math.pi)
 
@@ -75,22 +83,25 @@ class HeldGaussianNoise(ConnectorV2):
     slot for ``hold_steps`` env steps (module docstring), and their per-step Gaussian log-probability."""
 
     def __init__(self, input_observation_space=None, input_action_space=None, *, hold_steps: int | None = 32,
-                 seed: int | None = None, worker_index: int = 0, **kwargs):
+                 seed: int | None = None, worker_index: int = 0, state_dependent: bool = False, **kwargs):
         super().__init__(input_observation_space, input_action_space, **kwargs)
         self.hold_steps = check_hold_steps(hold_steps)
+        self.state_dependent = bool(state_dependent)
         self.seed, self.worker_index = seed, int(worker_index)
         entropy = [] if seed is None else [int(seed)]
         self._rng = np.random.default_rng(np.random.SeedSequence([*entropy, self.worker_index]))
         self._eps: dict[int, np.ndarray] = {}  # env slot -> held standard-normal vector
         self._at: dict[int, tuple[Any, int]] = {}  # env slot -> (episode id, t) of the last draw
 
-    def noise(self, slot: int, episode_id, t: int, dim: int) -> np.ndarray:
-        """The slot's held ``eps`` for the action at episode timestep ``t`` (re-drawn when due)."""
-        due = slot not in self._eps or self._eps[slot].shape != (dim,)
+    def noise(self, slot: int, episode_id, t: int, shape) -> np.ndarray:
+        """The slot's held standard-normal ``eps`` of ``shape`` (``(n_actions,)``, or ``(n_features,
+        n_actions)`` for gSDE) for the action at episode timestep ``t`` (re-drawn when due)."""
+        shape = tuple(np.atleast_1d(shape))
+        due = slot not in self._eps or self._eps[slot].shape != shape
         due = due or (t % self.hold_steps == 0 if self.hold_steps else t == 0)
         # one draw per (episode, t)
         if due and self._at.get(slot) != (episode_id, t):
-            self._eps[slot] = self._rng.standard_normal(dim)
+            self._eps[slot] = self._rng.standard_normal(shape)
             self._at[slot] = (episode_id, t)
         return self._eps[slot]
 
@@ -98,9 +109,16 @@ class HeldGaussianNoise(ConnectorV2):
         if not explore or Columns.ACTION_DIST_INPUTS not in batch:
             return batch
         where = {ep.id_: (i, ep.t) for i, ep in enumerate(episodes)}
+        columns = [Columns.ACTIONS, Columns.ACTION_LOGP, Columns.ACTION_DIST_INPUTS]
+        if self.state_dependent:  # gSDE: noise z(s) @ (E * exp(L)), L = the module's feature log std
+            if LATENT not in batch:
+                raise RuntimeError(f"HeldGaussianNoise(state_dependent=True) needs the module's {LATENT!r} "
+                                   "output (agents.rllib.gsde.GSDEPPOTorchRLModule)")
+            columns.append(LATENT)
+            sde_log_std = rl_module.gsde_log_std.detach().cpu().numpy().astype(np.float64)
 
         def held(items, episode_id, agent_id=None, module_id=None):
-            action, logp, inputs = items
+            action, logp, inputs = items[:3]
             if episode_id is None:
                 raise RuntimeError("HeldGaussianNoise needs the batch keyed by episode id (RLlib's default "
                                    "env-to-module and module-to-env connectors)")
@@ -108,12 +126,15 @@ class HeldGaussianNoise(ConnectorV2):
                 return items  # the env's autoreset step and is discarded by the env runner
             slot, t = where[episode_id]
             mean, log_std = np.split(np.asarray(inputs, np.float64), 2, axis=-1)
-            eps = self.noise(slot, episode_id, t, mean.shape[-1])
-            new = (mean + np.exp(log_std) * eps).astype(np.asarray(action).dtype)
-            return new, np.float32(gaussian_logp(new, mean, log_std)), inputs
+            if self.state_dependent:
+                eps = self.noise(slot, episode_id, t, sde_log_std.shape)
+                new = mean + gsde_noise(items[3], eps, sde_log_std)
+            else:
+                new = mean + np.exp(log_std) * self.noise(slot, episode_id, t, mean.shape[-1])
+            new = new.astype(np.asarray(action).dtype)
+            return (new, np.float32(gaussian_logp(new, mean, log_std)), *items[2:])
 
-        self.foreach_batch_item_change_in_place(
-            batch, [Columns.ACTIONS, Columns.ACTION_LOGP, Columns.ACTION_DIST_INPUTS], held)
+        self.foreach_batch_item_change_in_place(batch, columns, held)
         return batch
 
 
@@ -124,9 +145,10 @@ class HeldNoiseFactory:
     module-level class, so that Ray pickles it by reference and the runner's :data:`_RUNNER_SEEDS` is read
     (a closure would be pickled by value with a copy of that dict)."""
 
-    def __init__(self, hold_steps: int | None, base_seed: int | None) -> None:
+    def __init__(self, hold_steps: int | None, base_seed: int | None, state_dependent: bool = False) -> None:
         self.hold_steps = check_hold_steps(hold_steps)
         self.base_seed = base_seed
+        self.state_dependent = bool(state_dependent)
 
     def __call__(self, env=None, spaces=None, device=None) -> HeldGaussianNoise:
         if env is None:
@@ -138,4 +160,5 @@ class HeldNoiseFactory:
                                    "(configure agents.rllib.callbacks.MEPaMCallback, whose "
                                    "on_environment_created records it)")
             seed, worker = _RUNNER_SEEDS.pop(key)
-        return HeldGaussianNoise(hold_steps=self.hold_steps, seed=seed, worker_index=worker)
+        return HeldGaussianNoise(hold_steps=self.hold_steps, seed=seed, worker_index=worker,
+                                 state_dependent=self.state_dependent)

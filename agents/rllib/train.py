@@ -38,8 +38,8 @@ from ..paths import RUNS_DIR_ENV, prog, runs_root, shipped_configs  # noqa: E402
 from ..runs import COMMAND_FILE, CONFIG_FILE, FixedEpisodes, default_run_dir, held_out_episodes, make_single_env  # noqa: E402
 from ..runs import write_summary  # noqa: E402
 from .checkpoint import BEST_CHECKPOINT_DIR, CHECKPOINT_DIR, CHECKPOINTS_DIR, RLLIB_FILE, RLlibPolicy  # noqa: E402
-from .config import (HELD_NOISE_STD, RLlibSection, dropped, exploration, held_noise_log_std,  # noqa: E402
-                     parse_rllib_config, rllib_training, to_raw)
+from .config import (HELD_NOISE_STD, SDE_NOISE, RLlibSection, dropped, exploration, held_noise_log_std,  # noqa: E402
+                     parse_rllib_config, rllib_training, state_dependent, to_raw)
 
 NO_RAY = ("ray is not installed here: the RLlib path has its own virtualenv (make venv-ray, then "
           ".venv-ray/bin/python -m ...; docs/ray.md)")
@@ -90,7 +90,11 @@ def write_run_files(cfg: RunConfig, section: RLlibSection, run_dir: Path, comman
             "observation_filter": "MeanStdFilter" if cfg.normalize.enabled and cfg.normalize.norm_obs else None,
             "exploration": exploration(cfg), "dropped": dropped(cfg)}
     held = held_noise_log_std(cfg, section)
-    if held is not None:
+    if state_dependent(cfg, section):
+        info["exploration"].update(state_dependent=True, rl_module="agents.rllib.gsde.GSDEPPOTorchRLModule",
+                                   feature_log_std_init=float(cfg.policy_kwargs.get("log_std_init", 0.0)),
+                                   noise=SDE_NOISE[section.sde_noise])
+    elif held is not None:
         info["exploration"].update(initial_log_std=held, initial_std=[float(math.exp(v)) for v in held],
                                    initial_std_from=HELD_NOISE_STD[section.held_noise_std])
     with open(run_dir / RLLIB_FILE, "w") as f:
