@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 from functools import partial
 
-import numpy as np
 from ray.rllib.callbacks.callbacks import RLlibCallback
 
 SUM_KEYS = ("mepam_force_sq_sum", "mepam_moment_sq_sum", "mepam_steps")
@@ -57,9 +56,7 @@ def init_policy_head(learner, log_std_init=None, output_scale: float | None = No
 
     module = learner.module["default_policy"]
     with torch.no_grad():
-        if log_std_init is not None and hasattr(module, "gsde_log_std"):  # gSDE: L, (features x actions)
-            module.gsde_log_std.fill_(float(np.mean(log_std_init)))
-        elif log_std_init is not None:
+        if log_std_init is not None and not hasattr(module, "gsde_log_std"):  # gSDE's module sets its own L
             module.pi.log_std.copy_(torch.as_tensor(log_std_init, dtype=module.pi.log_std.dtype).expand_as(
                 module.pi.log_std))  # FreeLogStdMLPHead's parameter
         if output_scale is not None:
