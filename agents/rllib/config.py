@@ -10,7 +10,8 @@ off before the rest is parsed by :func:`agents.config.parse_config`.
 The name mapping (the table in docs/ray.md) is :data:`PPO_NAMES` / :data:`SAC_NAMES`; PPO's gSDE keys
 (``use_sde``, ``sde_sample_freq``) become SB3's gSDE (:mod:`agents.rllib.gsde`, the default
 ``rllib.sde_noise: state_dependent``) or a held state-independent noise, both drawn by the connector piece
-of :mod:`agents.rllib.noise` (:func:`exploration`, :func:`state_dependent`); keys with no RLlib counterpart are either dropped with a note (:data:`DROPPED`,
+of :mod:`agents.rllib.noise` (:func:`exploration`, :func:`state_dependent`); keys with no RLlib counterpart
+are either dropped with a note (:data:`DROPPED`,
 e.g. gSDE for SAC) or refused with a :class:`agents.config.ConfigError` naming the key.
 """
 
@@ -269,7 +270,8 @@ def rllib_training(cfg: RunConfig, section: RLlibSection) -> dict:
 
 def exploration(cfg: RunConfig) -> dict | None:
     """PPO's exploration noise from SB3's gSDE keys: ``use_sde: true`` -> the held noise of
-    :mod:`agents.rllib.noise` (gSDE's or a state-independent one: :func:`state_dependent`), re-drawn every ``sde_sample_freq`` env steps and at every episode start
+    :mod:`agents.rllib.noise` (gSDE's or a state-independent one: :func:`state_dependent`), re-drawn every
+    ``sde_sample_freq`` env steps and at every episode start
     (``sde_sample_freq <= 0``, SB3's default -1: once per rollout in SB3, here once per episode:
     ``hold_steps: None``).
     None: RLlib's white per-step Gaussian (``use_sde`` false or absent, or SAC)."""

@@ -9,7 +9,8 @@ normalised with the run's VecNormalize (a fresh policy: with the episode's own m
 policy with the run's ``log_std_init``, the run's checkpoints and its final model. The RLlib held noise
 (:mod:`agents.rllib.noise`) has the state-independent std ``exp(log_std)`` of the module, read from each
 checkpoint; an RLlib gSDE module (:mod:`agents.rllib.gsde`) is measured like SB3's, on the zero-action
-episode normalised with the checkpoint's filter. Prints a Markdown table (one row per model: the std per action dim and their mean).
+episode normalised with the checkpoint's filter. Prints a Markdown table (one row per model: the std per
+action dim and their mean).
 """
 
 from __future__ import annotations
@@ -74,7 +75,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.steps < 1:
         p.error(f"--steps must be >= 1, got {args.steps}")
-    rows = (sb3_rows(args.sb3, args.steps) if args.sb3 else []) + (rllib_rows(args.rllib, args.steps) if args.rllib else [])
+    rows = sb3_rows(args.sb3, args.steps) if args.sb3 else []
+    rows += rllib_rows(args.rllib, args.steps) if args.rllib else []
     print("| policy | per-step std per action dim | mean |\n|---|---|---:|")
     for name, std in rows:
         print(f"| {name} | {' '.join(f'{x:.3f}' for x in std)} | {std.mean():.3f} |")

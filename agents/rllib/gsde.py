@@ -14,7 +14,8 @@ is learnt per feature, which is what SB3 trains the shipped residual config with
 
 :class:`GSDEPPOTorchRLModule` is RLlib's ``DefaultPPOTorchRLModule`` with the log std of its action
 distribution inputs replaced by ``log std(s)`` above (the mean is the first half of the pi head's output;
-the head is built without a free log std and its second half is unused), one more parameter ``gsde_log_std`` (L), and, in its exploration and
+the head is built without a free log std and its second half is unused), one more parameter ``gsde_log_std``
+(L), and, in its exploration and
 inference forward passes, the detached features under :data:`LATENT` for the module-to-env noise piece
 (:class:`agents.rllib.noise.HeldGaussianNoise` with ``state_dependent=True``), which keeps ``W``'s
 standard-normal factor per env slot and emits ``mu + z @ (E * sigma)``. Its weights start as SB3's
@@ -44,10 +45,10 @@ def gsde_log_std(latent: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
     return 0.5 * torch.log(latent.pow(2) @ torch.exp(2.0 * log_std) + VAR_EPSILON)
 
 
-def gsde_noise(latent: np.ndarray, eps: np.ndarray, log_std: np.ndarray) -> np.ndarray:
-    """The held noise ``z @ (E * exp(L))`` (n_actions,) for features ``z`` (n,), standard-normal ``E`` and
-    ``L`` (n, n_actions): a draw of ``z @ W`` with ``W_jk ~ N(0, exp(L_jk)^2)``."""
-    return np.asarray(latent, np.float64) @ (np.asarray(eps, np.float64) * np.exp(np.asarray(log_std, np.float64)))
+def gsde_noise(latent: np.ndarray, eps: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """The held noise ``z @ (E * sigma)`` (n_actions,) for features ``z`` (n,), standard-normal ``E`` and
+    ``sigma = exp(L)`` (n, n_actions): a draw of ``z @ W`` with ``W_jk ~ N(0, sigma_jk^2)``."""
+    return np.asarray(latent, np.float64) @ (np.asarray(eps, np.float64) * sigma)
 
 
 class GSDEPPOTorchRLModule(DefaultPPOTorchRLModule):

@@ -115,7 +115,7 @@ class HeldGaussianNoise(ConnectorV2):
                 raise RuntimeError(f"HeldGaussianNoise(state_dependent=True) needs the module's {LATENT!r} "
                                    "output (agents.rllib.gsde.GSDEPPOTorchRLModule)")
             columns.append(LATENT)
-            sde_log_std = rl_module.gsde_log_std.detach().cpu().numpy().astype(np.float64)
+            sde_sigma = np.exp(rl_module.gsde_log_std.detach().cpu().numpy().astype(np.float64))  # once per call
 
         def held(items, episode_id, agent_id=None, module_id=None):
             action, logp, inputs = items[:3]
@@ -127,8 +127,8 @@ class HeldGaussianNoise(ConnectorV2):
             slot, t = where[episode_id]
             mean, log_std = np.split(np.asarray(inputs, np.float64), 2, axis=-1)
             if self.state_dependent:
-                eps = self.noise(slot, episode_id, t, sde_log_std.shape)
-                new = mean + gsde_noise(items[3], eps, sde_log_std)
+                eps = self.noise(slot, episode_id, t, sde_sigma.shape)
+                new = mean + gsde_noise(items[3], eps, sde_sigma)
             else:
                 new = mean + np.exp(log_std) * self.noise(slot, episode_id, t, mean.shape[-1])
             new = new.astype(np.asarray(action).dtype)
