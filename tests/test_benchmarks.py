@@ -20,6 +20,35 @@ def test_env_mode_tiny(tmp_path, capsys):
     assert (tmp_path / "speed.csv").exists() and (tmp_path / "summary.json").exists()
 
 
+def test_env_speed_alternates_blocks_of_real_envs():
+    """The speed protocol's interleaving: ``n`` steps of each env in alternating blocks (the last
+    one shorter), each env stepped exactly ``n`` times, on the real MEPaM and Reacher-v5; a block
+    below 1 step is refused, naming the parameter."""
+    from agents.benchmark import env_speed as ES
+
+    calls = []
+
+    class Counting(ES.SpeedRun):
+        def cpu_s(self, n):
+            calls.append((self.name, n))
+            return super().cpu_s(n)
+
+    runs = []
+    for name, env_id in (("mepam", ES.MEPAM_ID), ("reacher", ES.REFERENCE_ID)):
+        r = Counting(env_id, {}, seed=0, warmup=1)
+        r.name = name
+        runs.append(r)
+    sps = ES.interleaved_steps_per_s(runs[0], runs[1], 25, 10)
+    assert calls == [("mepam", 10), ("reacher", 10), ("mepam", 10), ("reacher", 10), ("mepam", 5), ("reacher", 5)]
+    assert all(math.isfinite(x) and x > 0 for x in sps)
+    for r in runs:
+        assert r.env.unwrapped.data.time > 0.0 or r.resets > 0  # really stepped
+        r.close()
+    for bad in (0, -3, 2.5, True):
+        with pytest.raises(ValueError, match="block"):
+            ES.measure_speed([], block=bad)
+
+
 def test_wall_mode_quick(tmp_path, capsys):
     rc = main(["wall", "--quick", "--out", str(tmp_path)])
     text = capsys.readouterr().out

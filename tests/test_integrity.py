@@ -286,3 +286,56 @@ def test_tracked_benchmark_counts_on_a_short_sequence():
     n, single_ok, single_bad, gated_ok, gated_bad = stats
     assert n >= 40 and single_ok == n and single_bad >= n // 2  # the single-frame test passes them
     assert gated_bad == 0 and gated_ok < single_ok
+
+
+def test_fused_frame_kernels_equal_their_parts():
+    """The camera sources' two per-frame compiled calls equal the calls they fuse, bit for bit, on
+    clean, noisy, corrupted and unseen lines: ``paper_lines_from_pose`` = exact edge lines then the
+    paper model; ``estimate_checked`` = the closed-form estimate, the mode test (status WRONG_MODE)
+    and the residuals (UNVERIFIABLE below 7, here in a 2 x 2 px image), with OK, UNVERIFIABLE and
+    failed estimates reached (WRONG_MODE needs a k-down mode nearest the held estimate, which these
+    lines do not produce; it is the same mode test as before, now compiled)."""
+    from mepam_env.params import DEFAULT_PARAMS
+    from mepam_env.vision import _cylinder_kernels as CYK
+    from mepam_env.vision.camera import DEFAULT_CAMERA as cam
+    from mepam_env.vision.closed_form import _integrity_kernels as IK
+    from mepam_env.vision.closed_form import _kernels as CFK
+    from mepam_env.vision.noise._paper_kernels import paper_lines_from_pose, paper_noise
+
+    g = DEFAULT_PARAMS.geometry_vector()
+    size = float(cam.width_px), float(cam.height_px)
+    rng = np.random.default_rng(11)
+    statuses = set()
+    for k, pose in enumerate(POSES):
+        exact, fused, ref_exact, ref = (np.full((3, 2, 3), 7.0) for _ in range(4))
+        ok = paper_lines_from_pose(pose.position, pose.rotation, g, cam.K, cam.camera_to_f0, cam.position_m, *size,
+                                   exact, fused)
+        assert ok == CYK.edge_lines_from_pose(pose.position, pose.rotation, g, cam.K, cam.camera_to_f0,
+                                              cam.position_m, ref_exact)
+        paper_noise(ref_exact.reshape(6, 3), *size, ref.reshape(6, 3))
+        assert np.array_equal(exact, ref_exact) and np.array_equal(fused, ref)
+        lines = fused.copy()
+        if k % 4 == 1:
+            lines += rng.normal(0.0, 0.05, lines.shape)  # inconsistent lines: the residuals carry it
+        elif k % 4 == 3:
+            lines = lines[[1, 0, 2]]  # permuted legs: a wrong pose or no pose
+        near = pose.vertices(DEFAULT_PARAMS) if k % 2 else np.zeros((3, 3))
+        w, h = (2.0, 2.0) if k % 4 == 2 else size  # a 2 x 2 px image: too few residuals
+        outs = [np.full(s, 9.0) for s in ((3, 3), (3, 3), (3, 3), (3, 7), (12,))]
+        refs = [o.copy() for o in outs]
+        status, n, nr = IK.estimate_checked(lines, cam.K, cam.camera_to_f0, cam.position_m, g, near, bool(k % 2),
+                                            *outs[:4], True, w, h, outs[4])
+        s_ref, n_ref = CFK.estimate(lines, cam.K, cam.camera_to_f0, cam.position_m, g, near, bool(k % 2), *refs[:4])
+        nr_ref = 0
+        if s_ref == CFK.OK and not IK.mode_kz(refs[0]) > 0.0:
+            s_ref = IK.WRONG_MODE
+        elif s_ref == CFK.OK:
+            nr_ref = IK.line_residuals(lines, refs[0], refs[1], refs[2], g, cam.K, cam.camera_to_f0, cam.position_m,
+                                       w, h, refs[4])
+            if nr_ref <= 6:
+                s_ref, nr_ref = IK.UNVERIFIABLE, 0
+        assert (status, n, nr) == (s_ref, n_ref, nr_ref)
+        for a, b in zip(outs, refs):
+            assert np.array_equal(a, b)
+        statuses.add(int(status))
+    assert {CFK.OK, IK.UNVERIFIABLE} <= statuses and len(statuses) >= 4, statuses

@@ -4,10 +4,13 @@ Speed: every configuration is built with ``gymnasium.make(id, disable_env_checke
 (so both environments carry the same wrappers: the registered ``TimeLimit`` and ``OrderEnforcing``),
 reset with a seed, warmed up, then timed over ``n`` steps of ``action_space.sample()`` with a reset
 whenever an episode ends (the reset is inside the timed loop). Each MEPaM configuration is timed
-*interleaved* with one Reacher-v5 instance in the same process, repeat by repeat, in CPU time of the
-thread (``time.thread_time``), so that machine load and frequency changes hit both alike; the figure
-of merit is the median over the repeats of the per-repeat ratio (MEPaM steps per CPU second /
-Reacher's). Steps per CPU second are the medians of the repeats. The real-time factor is steps/s
+*interleaved* with one Reacher-v5 instance in the same process, in CPU time of the thread
+(``time.thread_time``): a repeat's ``n`` steps of each run alternate in blocks of ``block`` steps
+(default 250, about 40 ms), so that machine load and frequency changes, which on a shared VM move
+either run by up to 2x within a second, hit both alike; the figure of merit is the median over the
+repeats of the per-repeat ratio (MEPaM steps per CPU second / Reacher's, each summed over its
+blocks). Steps per CPU second are the medians of the repeats. (Until session 17 each repeat timed
+its ``n`` steps in one block per env; per-repeat ratios then spread over 0.45-1.0 on this VM.) The real-time factor is steps/s
 divided by the control rate (1 kHz: 1 step = 1 ms simulated). Reproduce with the command printed
 at the top of the table (``python -m agents.benchmark env --skip-sweep``).
 
@@ -96,32 +99,57 @@ class SpeedRun:
 
     def time_once(self, n: int) -> float:
         """Steps per CPU second of the thread over ``n`` steps."""
+        return n / max(self.cpu_s(n), 1e-9)
+
+    def cpu_s(self, n: int) -> float:
+        """CPU seconds of the thread over ``n`` steps."""
         t0 = time.thread_time()
         self._loop(n)
-        return n / max(time.thread_time() - t0, 1e-9)
+        return time.thread_time() - t0
 
     def close(self) -> None:
         self.env.close()
 
 
-def measure_speed(configs: list[dict], seed: int = 0) -> list[dict]:
-    """Per MEPaM configuration: repeats interleaved with one Reacher-v5 run (same number of steps),
-    steps per CPU second of both and the per-repeat ratios (see the module docstring)."""
+def interleaved_steps_per_s(run: SpeedRun, ref: SpeedRun, n: int, block: int) -> tuple[float, float]:
+    """(steps per CPU second of ``run``, of ``ref``) over ``n`` steps each, alternating in blocks of
+    ``block`` steps (the last block shorter)."""
+    t_run = t_ref = 0.0
+    done = 0
+    while done < n:
+        k = min(block, n - done)
+        t_run += run.cpu_s(k)
+        t_ref += ref.cpu_s(k)
+        done += k
+    return n / max(t_run, 1e-9), n / max(t_ref, 1e-9)
+
+
+DEFAULT_BLOCK = 250
+"""Steps per alternation of the interleaved timing (see the module docstring)."""
+
+
+def measure_speed(configs: list[dict], seed: int = 0, block: int = DEFAULT_BLOCK) -> list[dict]:
+    """Per MEPaM configuration: repeats interleaved with one Reacher-v5 run (same number of steps,
+    alternating every ``block`` steps), steps per CPU second of both and the per-repeat ratios (see
+    the module docstring)."""
+    if isinstance(block, bool) or int(block) != block or block < 1:
+        raise ValueError(f"block must be an integer >= 1 (steps per alternation), got {block!r}")
     out = []
     ref = SpeedRun(REFERENCE_ID, {}, seed)
     for c in R.progress(configs, "env speed"):
         run = SpeedRun(c["id"], c["kwargs"], seed, warmup=max(1, min(200, c["steps"] // 4)))
         mep, rea = [], []
         for _ in range(c["repeats"]):
-            mep.append(run.time_once(c["steps"]))
-            rea.append(ref.time_once(c["steps"]))
+            a, b = interleaved_steps_per_s(run, ref, c["steps"], int(block))
+            mep.append(a)
+            rea.append(b)
         run.close()
         ratios = [a / b for a, b in zip(mep, rea)]
         sps = statistics.median(mep)
         out.append({"config": c["label"], "kwargs": repr(c["kwargs"]), "steps_per_s": sps,
                     "reference_steps_per_s": statistics.median(rea), "ratio": statistics.median(ratios),
                     "ratio_min": min(ratios), "ratio_max": max(ratios), "real_time_factor": sps / CONTROL_HZ,
-                    "steps_per_repeat": c["steps"], "repeats": c["repeats"]})
+                    "steps_per_repeat": c["steps"], "repeats": c["repeats"], "block": int(block)})
     ref.close()
     return out
 
@@ -268,6 +296,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="timed steps per repeat of the first rows (default 3,000; --quick 1,000)")
     parser.add_argument("--speed-repeats", type=int, default=None,
                         help="interleaved repeats per row (default 4; --quick 2)")
+    parser.add_argument("--speed-block", type=int, default=DEFAULT_BLOCK,
+                        help="steps per alternation between MEPaM and Reacher-v5 within a repeat")
     parser.add_argument("--speed-rows", type=int, default=None,
                         help="time only the first N rows (1: the reference configuration; 3: + state obs, oracle)")
     parser.add_argument("--profile-steps", type=int, default=0,
@@ -288,6 +318,8 @@ def speed_command(args: argparse.Namespace) -> str:
         cmd += f" --speed-repeats {args.speed_repeats}"
     if args.speed_rows:
         cmd += f" --speed-rows {args.speed_rows}"
+    if args.speed_block != DEFAULT_BLOCK:
+        cmd += f" --speed-block {args.speed_block}"
     if args.seed:
         cmd += f" --seed {args.seed}"
     return cmd
@@ -350,7 +382,7 @@ def run(args: argparse.Namespace) -> int:
     failed = False
     if not args.skip_speed and not args.skip_speed_table:
         configs = speed_configs(args.quick, args.speed_steps, args.speed_repeats)
-        speed = measure_speed(configs[:args.speed_rows] if args.speed_rows else configs, args.seed)
+        speed = measure_speed(configs[:args.speed_rows] if args.speed_rows else configs, args.seed, args.speed_block)
         table, lines = _speed_report(speed)
         cmd = speed_command(args)
         print("\n## Steps per CPU second (random actions, reset on episode end, each row interleaved with "
@@ -359,7 +391,7 @@ def run(args: argparse.Namespace) -> int:
         print("\n" + "\n".join(lines))
         R.write_text(out / "speed.md", R.cpu_summary() + f"\n\n`{cmd}`\n\n" + table + "\n\n" + "\n".join(lines))
         keys = ("config", "kwargs", "steps_per_s", "reference_steps_per_s", "ratio", "ratio_min", "ratio_max",
-                "real_time_factor", "steps_per_repeat", "repeats")
+                "real_time_factor", "steps_per_repeat", "repeats", "block")
         R.write_csv(out / "speed.csv", keys, [[s[k] for k in keys] for s in speed])
         summary["speed"] = speed
         summary["ratio"] = speed[0]["ratio"]

@@ -26,8 +26,13 @@ from numba import njit
 
 from .. import _cylinder_kernels as CYK
 from .._clip_kernels import clip_to_image
+from . import _kernels as CFK
 
 _SQRT3_2 = 0.5 * math.sqrt(3.0)
+
+INCONSISTENT = 14  # the reprojected edges do not match the measured lines (chi-square gate)
+WRONG_MODE = 15  # the chosen assembly mode has the platform normal k pointing down
+UNVERIFIABLE = 16  # too few edges seen to test the estimate (fewer than 7 residuals)
 
 
 @njit(cache=True)
@@ -106,3 +111,26 @@ def line_residuals(lines, b, rot, a_pts, g, kmat, rot_cw, t_cw, width, height, r
         for k in range(4):
             r_out[4 * i + k] = rr[k]
     return n
+
+
+@njit(cache=True)
+def estimate_checked(lines, kmat, rot_cw, t_cw, g, near_b, use_near, b_out, rot_out, a_out, pl_out, check, width,
+                     height, r_out):
+    """``_kernels.estimate`` and the compiled part of its integrity test in one call (the in-loop
+    camera sources estimate at every frame): ``(status, n_modes, n_residuals)``.
+
+    status: the estimate's, else WRONG_MODE when its mode has ``k`` down (:func:`mode_kz`), else
+    (with ``check``) UNVERIFIABLE when fewer than 7 residuals could be formed, else OK.
+    ``n_residuals`` > 0 only when the residuals ``r_out`` (:func:`line_residuals`) are ready for the
+    chi-square test, which the caller completes (``LineEstimator``)."""
+    status, n = CFK.estimate(lines, kmat, rot_cw, t_cw, g, near_b, use_near, b_out, rot_out, a_out, pl_out)
+    if status != CFK.OK:
+        return status, n, 0
+    if not mode_kz(b_out) > 0.0:
+        return WRONG_MODE, n, 0
+    if not check:
+        return status, n, 0
+    nr = line_residuals(lines, b_out, rot_out, a_out, g, kmat, rot_cw, t_cw, width, height, r_out)
+    if nr <= 6:
+        return UNVERIFIABLE, n, 0
+    return status, n, nr

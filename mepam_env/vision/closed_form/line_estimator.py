@@ -19,11 +19,9 @@ from ..camera import DEFAULT_CAMERA, PinholeCamera
 from ..noise.spec import parse_noise
 from . import _integrity_kernels as IK
 from . import _kernels as CFK
+from ._integrity_kernels import INCONSISTENT, UNVERIFIABLE, WRONG_MODE  # the integrity status codes
 from .results import PoseEstimate
 
-INCONSISTENT = 14  # the reprojected edges do not match the measured lines (chi-square gate)
-WRONG_MODE = 15  # the chosen assembly mode has the platform normal k pointing down
-UNVERIFIABLE = 16  # too few edges seen to test the estimate (fewer than 7 residuals)
 STATUS_TEXT = {**CFK.STATUS_TEXT,
                INCONSISTENT: "inconsistent lines",
                WRONG_MODE: "the estimate is not in the device's assembly mode (platform normal k down)",
@@ -187,26 +185,20 @@ class LineEstimator:
             if self._home is None:
                 self._home = home_vertices(self.params)
             near_b = self._home
-        status, n = CFK.estimate(as_lines(lines), cam.K, cam.camera_to_f0, cam.position_m, self._g, near_b, use_near,
-                                 self.vertices, self.rotation, self.points, self.plucker)
+        # the estimate, its mode test and its residuals in one compiled call; the chi-square test here
+        status, n, nr = IK.estimate_checked(as_lines(lines), cam.K, cam.camera_to_f0, cam.position_m, self._g, near_b,
+                                            use_near, self.vertices, self.rotation, self.points, self.plucker,
+                                            self.line_sigma_px is not None, float(cam.width_px),
+                                            float(cam.height_px), self._r)
         self.status, self.n_modes = int(status), int(n)
         self.chi2, self.chi2_threshold, self.n_residuals = math.nan, math.nan, 0
-        if self.status == CFK.OK:
-            self.status = self._check(as_lines(lines))
+        if self.status == CFK.OK and nr > 0:
+            self.status = self._chi2_test(int(nr))
         return self.status
 
-    def _check(self, arr: np.ndarray) -> int:
-        """Integrity test of the estimate just made (see the class docstring)."""
-        if not IK.mode_kz(self.vertices) > 0.0:
-            return WRONG_MODE
-        if self.line_sigma_px is None:
-            return CFK.OK
-        cam = self.camera
-        n = IK.line_residuals(arr, self.vertices, self.rotation, self.points, self._g, cam.K, cam.camera_to_f0,
-                              cam.position_m, float(cam.width_px), float(cam.height_px), self._r)
-        if n <= 6:
-            return UNVERIFIABLE
-        self.n_residuals = int(n)
+    def _chi2_test(self, n: int) -> int:
+        """The chi-square gate over the ``n`` residuals just formed (see the class docstring)."""
+        self.n_residuals = n
         var = self.line_sigma_px * self.line_sigma_px
         if self.model_sigma_px:  # 0 (the nominal device): the variance and chi2 are bit-for-bit those of before
             var += self.model_sigma_px * self.model_sigma_px

@@ -7,6 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .. import _cylinder_kernels as CYK
 from .._clip_kernels import line_in_image
 
 
@@ -32,3 +33,15 @@ def paper_noise(lines, width, height, out):
         if s == 0.0:
             continue
         out[k, 0], out[k, 1], out[k, 2] = la / s, lb / s, lc / s
+
+
+@njit(cache=True)
+def paper_lines_from_pose(position, rotation, g, kmat, rot_cw, t_cw, width, height, exact, out):
+    """The paper model's lines (3, 2, 3) of a pose in one call: the exact edge lines into ``exact``
+    (``_cylinder_kernels.edge_lines_from_pose``), then :func:`paper_noise` into ``out``. Returns False
+    (``out`` zero) when the camera centre is inside a leg's cylinder."""
+    if not CYK.edge_lines_from_pose(position, rotation, g, kmat, rot_cw, t_cw, exact):
+        out[:] = 0.0
+        return False
+    paper_noise(exact.reshape(6, 3), width, height, out.reshape(6, 3))
+    return True

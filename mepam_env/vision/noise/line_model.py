@@ -13,7 +13,7 @@ from ...pose import Pose
 from .. import _cylinder_kernels as CYK
 from ..camera import DEFAULT_CAMERA, PinholeCamera
 from ..cylinder import edge_segments_px
-from ._paper_kernels import paper_noise
+from ._paper_kernels import paper_lines_from_pose
 from .gaussian import apply_gaussian_noise
 from .spec import parse_noise
 
@@ -54,14 +54,13 @@ class EdgeLineModel:
                 return False
             self.lines[:] = apply_gaussian_noise(segments, self.sigma_px, cam.width_px, cam.height_px, rng)
             return True
-        target = self.lines if self.kind == "none" else self._exact
+        if self.kind == "paper":  # exact lines, then the 1-pixel model, in one compiled call
+            return paper_lines_from_pose(pose.position, pose.rotation, self._g, cam.K, cam.camera_to_f0,
+                                         cam.position_m, self._size[0], self._size[1], self._exact, self.lines)
         if not CYK.edge_lines_from_pose(pose.position, pose.rotation, self._g, cam.K, cam.camera_to_f0,
-                                        cam.position_m, target):
+                                        cam.position_m, self.lines):
             self.lines[:] = 0.0
             return False
-        if self.kind == "paper":
-            # reshape per call: stored views would stop aliasing the buffers after a pickle round trip
-            paper_noise(self._exact.reshape(6, 3), self._size[0], self._size[1], self.lines.reshape(6, 3))
         return True
 
 
