@@ -10,9 +10,10 @@ whenever an episode ends (the reset is inside the timed loop). Each MEPaM config
 either run by up to 2x within a second, hit both alike; the figure of merit is the median over the
 repeats of the per-repeat ratio (MEPaM steps per CPU second / Reacher's, each summed over its
 blocks). Steps per CPU second are the medians of the repeats. (Until session 17 each repeat timed
-its ``n`` steps in one block per env; per-repeat ratios then spread over 0.45-1.0 on this VM.) The real-time factor is steps/s
-divided by the control rate (1 kHz: 1 step = 1 ms simulated). Reproduce with the command printed
-at the top of the table (``python -m agents.benchmark env --skip-sweep``).
+its ``n`` steps in one block per env; per-repeat ratios then spread over 0.46-1.02 on this VM.) The
+real-time factor is steps/s divided by the control rate (1 kHz: 1 step = 1 ms simulated).
+Reproduce with the command printed at the top of the table (``python -m agents.benchmark env
+--skip-sweep``).
 
 Robustness: random-action steps split over obs modes x action modes (pose sources rotated
 across the cells, each env drawing its task from all virtual environments and its profile
