@@ -290,11 +290,11 @@ def test_tracked_benchmark_counts_on_a_short_sequence():
 
 def test_fused_frame_kernels_equal_their_parts():
     """The camera sources' two per-frame compiled calls equal the calls they fuse, bit for bit, on
-    clean, noisy, corrupted and unseen lines: ``paper_lines_from_pose`` = exact edge lines then the
-    paper model; ``estimate_checked`` = the closed-form estimate, the mode test (status WRONG_MODE)
-    and the residuals (UNVERIFIABLE below 7, here in a 2 x 2 px image), with OK, UNVERIFIABLE and
-    failed estimates reached (WRONG_MODE needs a k-down mode nearest the held estimate, which these
-    lines do not produce; it is the same mode test as before, now compiled)."""
+    clean, noisy and permuted lines and a 2 x 2 px image: ``paper_lines_from_pose`` = exact edge
+    lines then the paper model; ``estimate_checked`` = the closed-form estimate, the mode test
+    (WRONG_MODE) and the residuals (UNVERIFIABLE below 7, here in the 2 x 2 px image), with OK,
+    UNVERIFIABLE and failed estimates reached (WRONG_MODE needs a k-down mode nearest the held
+    estimate, which these lines do not produce; it is the same mode test as before, now compiled)."""
     from mepam_env.params import DEFAULT_PARAMS
     from mepam_env.vision import _cylinder_kernels as CYK
     from mepam_env.vision.camera import DEFAULT_CAMERA as cam

@@ -81,7 +81,7 @@ def speed_configs(quick: bool, steps: int | None = None, repeats: int | None = N
 
 
 class SpeedRun:
-    """One environment, warmed up, timed repeat by repeat in CPU time (:meth:`time_once`)."""
+    """One environment, warmed up, timed block by block in CPU time (:meth:`cpu_s`)."""
 
     def __init__(self, env_id: str, kwargs: dict, seed: int = 0, warmup: int = 200) -> None:
         self.env = make_env(env_id, disable_env_checker=True, **kwargs)
@@ -97,10 +97,6 @@ class SpeedRun:
             if term or trunc:
                 env.reset()
                 self.resets += 1
-
-    def time_once(self, n: int) -> float:
-        """Steps per CPU second of the thread over ``n`` steps."""
-        return n / max(self.cpu_s(n), 1e-9)
 
     def cpu_s(self, n: int) -> float:
         """CPU seconds of the thread over ``n`` steps."""
