@@ -74,11 +74,14 @@ def check_hyperparams(hp) -> None:
             raise ValueError(f"hyperparams.{key} must be {text}, got {value!r}")
 
 
-def check_env_kwargs(env_kwargs: dict, env_id: str = "MEPaM-Haptic-v1") -> None:
-    """Build the env once with ``env_kwargs`` and close it (the env's own checks name the argument)."""
+def check_env_kwargs(env_kwargs: dict, env_id: str | None = None) -> None:
+    """Build the env once with ``env_kwargs`` (``env_id`` default: the newest version) and close it (the
+    env's own checks name the argument)."""
     import gymnasium as gym
 
-    import mepam_env  # noqa: F401  (registers the env)
+    import mepam_env  # registers the env
+
+    env_id = env_id or mepam_env.ENV_ID
 
     from .runs import make_env
 

@@ -154,8 +154,10 @@ def test_paper_trajectory_loop_closure_and_fk(sim):
 
 
 # ---- dynamics ------------------------------------------------------------------------
-def test_zero_torque_fall_dissipates_energy():
-    sim = MEPaMSim()
+@pytest.mark.parametrize("options", [SimOptions(), SimOptions(integrator="implicit", passive_damping_nms=1e-5)],
+                         ids=["v2-implicitfast", "v1-implicit"])
+def test_zero_torque_fall_dissipates_energy(options):
+    sim = MEPaMSim(options=options)
     e = [sim.energy()]
     z0 = sim.platform_pose().position[2]
     for _ in range(2000):
@@ -163,9 +165,21 @@ def test_zero_torque_fall_dissipates_energy():
         e.append(sim.energy())
     e = np.array(e)
     assert sim.platform_pose().position[2] < z0 - 0.1  # it falls
-    assert np.diff(e).max() <= 1e-9  # never creates energy (implicit integrator)
+    assert np.diff(e).max() <= 1e-9  # never creates energy (J per step)
     assert e[-1] < e[0] - 0.5  # dissipates most of the drop (J)
     assert sim.warnings() == {}
+
+
+def test_implicitfast_needs_the_bearing_drag():
+    """Why v2's passive damping is 1e-4: with v1's 1e-5, ``implicitfast`` (no Coriolis derivative)
+    lets the same fall gain energy in single steps (1.2 mJ at most, leg 1's arm and sleeve whipping
+    round at 40-50 rad/s), far above any rounding (the default fall's steps never rise above 1e-9 J)."""
+    sim = MEPaMSim(options=SimOptions(passive_damping_nms=1e-5))
+    e = [sim.energy()]
+    for _ in range(2000):
+        sim.step(np.zeros(6))
+        e.append(sim.energy())
+    assert np.diff(e).max() > 1e-4
 
 
 def test_small_torque_follows_jacobian(sim):

@@ -66,7 +66,7 @@ def speed_configs(quick: bool, steps: int | None = None, repeats: int | None = N
     n = steps or (QUICK_STEPS if quick else DEFAULT_STEPS)
     r = repeats or (QUICK_REPEATS if quick else DEFAULT_REPEATS)
     cfg = [
-        ("v1 default: plucker / vision (paper)", {}, n, r),
+        ("v2 default: plucker / vision (paper)", {}, n, r),
         ("state obs / vision (paper)", {"obs_mode": "state"}, n, r),
         ("plucker / oracle", {"pose_source": "oracle"}, n, r),
         ("plucker / encoder", {"pose_source": "encoder"}, max(1, n // 2), r),

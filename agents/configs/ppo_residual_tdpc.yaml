@@ -25,7 +25,7 @@ seed: 0
 n_envs: 2
 vec_env: dummy
 start_method: forkserver
-env_id: MEPaM-Haptic-v1
+env_id: MEPaM-Haptic-v2  # the figures above were measured on v1 (implicit integrator); not yet re-run on v2
 env_kwargs:
   obs_mode: plucker
   action_mode: residual

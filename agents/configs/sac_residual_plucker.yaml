@@ -12,7 +12,7 @@ seed: 0
 n_envs: 1
 vec_env: dummy
 start_method: forkserver
-env_id: MEPaM-Haptic-v1  # the README's learning figures were measured on v0 (unrolled camera); not yet re-run on v1
+env_id: MEPaM-Haptic-v2  # the README's learning figures were measured on v0 (unrolled camera); not yet re-run on v1 or v2
 env_kwargs:
   obs_mode: plucker
   action_mode: residual

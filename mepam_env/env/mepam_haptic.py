@@ -1,4 +1,4 @@
-"""MEPaM-Haptic-v0: haptic rendering on the simulated MEPaM with a vision-estimated pose."""
+"""MEPaM-Haptic (v2): haptic rendering on the simulated MEPaM with a vision-estimated pose."""
 
 from __future__ import annotations
 
@@ -169,7 +169,7 @@ class MEPaMHapticEnv(gym.Env):
     | ``camera_name`` | ``"overview"`` | camera of ``render()``: ``"overview"`` or ``"leg_camera"`` |
     | ``info_mode`` | ``"full"`` | ``"full"`` (Pose objects and strings) or ``"scalars"`` (numbers and arrays only) |
     | ``params``, ``camera``, ``hand`` | paper | device, camera (v1: rolled 7.5 deg about its optical axis) and hand parameters |
-    | ``sim_options`` | ``SimOptions()`` | numerical and rendering settings of the simulation (v1: the leg camera draws only the legs, without multisampling) |
+    | ``sim_options`` | ``SimOptions()`` | numerical and rendering settings of the simulation (v1: the leg camera draws only the legs, without multisampling; v2: ``implicitfast``, 1e-4 passive damping) |
     | ``passivity_control`` | ``"none"`` | ``"tdpc"``: time-domain passivity observer + controller (Hannaford and Ryu) adds the variable damping that dissipates any energy the rendering created at the motors; a ``PassivityParams`` for other bounds (:mod:`mepam_env.control.passivity`; ``info["passivity_damping"]``, ``info["passivity_energy_j"]``) |
     | ``device_errors`` | ``"none"`` | the simulated device is not the nominal model: ``"typical"``, ``"worn"``, a ``DeviceErrors`` (new device per episode, from the env's seed) or a ``TrueDevice``; the controller and estimators keep the nominal model (``env.device_hook``) |
     | ``resample_device`` | True | False: keep the first episode's device |
@@ -177,6 +177,13 @@ class MEPaMHapticEnv(gym.Env):
 
     ## Version History
 
+    * v2: MuJoCo's ``implicitfast`` integrator instead of ``implicit`` and 1e-4 N m s/rad (N s/m on
+      the sleeves) of damping on the legs' passive joints instead of 1e-5
+      (:class:`~mepam_env.sim.SimOptions`): the Coriolis derivative that ``implicit`` adds was
+      ~40 % of ``mj_step``; with the bearing drag a zero-torque fall still never gains energy.
+      Figures move within their noise (README, "Session 18"). ``MEPaM-Haptic-v1`` stays
+      registered with ``sim_options=SimOptions(integrator="implicit", passive_damping_nms=1e-5)``
+      (:func:`~mepam_env.env.v1_sim_options`), v0 likewise.
     * v1: the leg camera is rolled 7.5 deg about its optical axis (no leg edge near 0, 45 or
       90 deg in the image: 640 x 480 pose error median 1.2e-4 -> 1.5e-5 m) and renders only the
       legs without multisampling (3.9x faster frames); the estimator's integrity gate (chi-square

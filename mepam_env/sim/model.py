@@ -54,9 +54,12 @@ the joint: ``armature = motor_armature_kgm2 k^2``; joint damping
 ``joint_damping_nms``.
 
 Solver settings (:class:`SimOptions`, defaults): 1 ms time step,
-``implicit`` integrator (implicit in every velocity-dependent force; with it a
-free fall never gains energy, while ``implicitfast`` showed +4 mJ rises when
-the arms whip round), dense Jacobians, Newton solver with
+``implicitfast`` integrator (implicit in the damping and actuator velocity terms, not
+in the Coriolis forces, whose derivative made ``implicit`` ~1.7x the cost of ``mj_step``
+in the env) with 1e-4 N m s/rad of bearing drag on the passive joints (with v1's 1e-5
+a zero-torque fall gained up to 1.2 mJ in a step when leg 1's arm and sleeve whip
+round at 40-50 rad/s; with 1e-4 it never gains energy, as with ``implicit``), island
+discovery off (one mechanism: one island, the same bits), dense Jacobians, Newton solver with
 tolerance 1e-10, 100 iterations and 50 line-search iterations; equality
 constraints (loops and belts) with ``solref = (2 dt, 0.5) = (0.002, 0.5)`` (time
 constant = 2 time steps, the smallest MuJoCo accepts without disabling its
@@ -209,6 +212,8 @@ def _set_options(s: mujoco.MjSpec, p: MEPaMParams, o: SimOptions) -> None:
     opt.gravity = np.array([0.0, 0.0, -p.gravity_m_s2])
     opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE  # 27 dofs: dense is faster, and efc_J is then (nefc, nv)
     opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    # one mechanism, one constraint island: island discovery costs ~1-2 us per step and changes no bit
+    opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
     # mjENBL_ENERGY stays off: MEPaMSim.energy() computes it on demand, the steps do not pay for it
 
 

@@ -48,13 +48,20 @@ class SimOptions:
     Attributes:
         timestep_s: physics time step (s).
         integrator: MuJoCo integrator name (``"implicitfast"``, ``"Euler"``, ``"implicit"``, ``"RK4"``).
+            ``implicitfast`` (default since v1.1) is implicit in damping and actuator velocity
+            terms but not in the Coriolis forces, which ``implicit`` also differentiates: in the
+            env that derivative is ~40 % of ``mj_step`` (``scripts/integrator_tradeoff.py``). With
+            v1.0's 1e-5 passive damping ``implicitfast`` let a zero-torque fall gain up to 1.2 mJ in
+            one step (the unloaded arm and sleeve of leg 1 whipping round at 40-50 rad/s);
+            ``passive_damping_nms = 1e-4`` removes that (the fall never gains energy, tested).
         iterations, ls_iterations: Newton solver and line-search iteration caps.
         tolerance: solver tolerance (relative cost improvement).
         eq_solref, eq_solimp: softness of the loop and belt equality constraints;
             ``eq_solref=None`` means ``(2 timestep_s, 0.5)`` (see :meth:`equality_solref`).
         limit_solref: softness of joint limits (universal joints, sleeves).
         passive_damping_nms: viscous damping on every passive hinge (N m s/rad)
-            and slide (N s/m) of the legs.
+            and slide (N s/m) of the legs: bearing drag, a tenth of the actuated joints'
+            ``joint_damping_nms`` (1e-4; v1.0 had 1e-5 with the ``implicit`` integrator).
         pulley_mass_kg, pulley_radius_m: sun pulley (disc) inertia.
         ujoint_mass_kg, ujoint_radius_m: each universal-joint piece (cross, end), as a sphere.
         leg_facets: facets of the cylindrical links, drawn as an N-gon prism mesh
@@ -87,14 +94,14 @@ class SimOptions:
     """
 
     timestep_s: float = 1e-3
-    integrator: str = "implicit"
+    integrator: str = "implicitfast"
     iterations: int = 100
     ls_iterations: int = 50
     tolerance: float = 1e-10
     eq_solref: tuple[float, float] | None = None
     eq_solimp: tuple[float, float, float, float, float] = (0.9999, 0.9999, 0.001, 0.5, 2.0)
     limit_solref: tuple[float, float] = (0.005, 1.0)
-    passive_damping_nms: float = 1e-5
+    passive_damping_nms: float = 1e-4
     pulley_mass_kg: float = 0.02
     pulley_radius_m: float = 0.02
     ujoint_mass_kg: float = 0.005

@@ -1,10 +1,10 @@
-# rl-baselines3-zoo hyperparameters for MEPaM-Haptic-v1: the shipped agents/configs/ppo_residual_plucker.yaml
+# rl-baselines3-zoo hyperparameters for MEPaM-Haptic-v2: the shipped agents/configs/ppo_residual_plucker.yaml
 # in the zoo's format (its comments explain each choice).
-#   python -m rl_zoo3.train --algo ppo --env MEPaM-Haptic-v1 --gym-packages mepam_env \
+#   python -m rl_zoo3.train --algo ppo --env MEPaM-Haptic-v2 --gym-packages mepam_env \
 #       --conf-file agents/configs/rl_zoo3/ppo.yml [-n 2000]
 # The zoo builds the envs with gym.make (registered TimeLimit 2,000 steps = the 2 s episode below; change
 # both together). Its evaluation uses the training profile mix, not agents.train's held-out episodes.
-MEPaM-Haptic-v1:
+MEPaM-Haptic-v2:
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
   n_envs: 2
