@@ -323,8 +323,8 @@ def test_fused_frame_kernels_equal_their_parts():
         w, h = (2.0, 2.0) if k % 4 == 2 else size  # a 2 x 2 px image: too few residuals
         outs = [np.full(s, 9.0) for s in ((3, 3), (3, 3), (3, 3), (3, 7), (12,))]
         refs = [o.copy() for o in outs]
-        status, n, nr = IK.estimate_checked(lines, cam.K, cam.camera_to_f0, cam.position_m, g, near, bool(k % 2),
-                                            *outs[:4], True, w, h, outs[4])
+        status, n, nr, ss = IK.estimate_checked(lines, cam.K, cam.camera_to_f0, cam.position_m, g, near, bool(k % 2),
+                                                *outs[:4], True, w, h, outs[4])
         s_ref, n_ref = CFK.estimate(lines, cam.K, cam.camera_to_f0, cam.position_m, g, near, bool(k % 2), *refs[:4])
         nr_ref = 0
         if s_ref == CFK.OK and not IK.mode_kz(refs[0]) > 0.0:
@@ -335,6 +335,8 @@ def test_fused_frame_kernels_equal_their_parts():
             if nr_ref <= 6:
                 s_ref, nr_ref = IK.UNVERIFIABLE, 0
         assert (status, n, nr) == (s_ref, n_ref, nr_ref)
+        # the sum of squares in the kernel's order: np.dot may sum in another order (rounding only)
+        assert ss == (pytest.approx(float(refs[4] @ refs[4]), rel=1e-14, abs=0.0) if nr else 0.0)
         for a, b in zip(outs, refs):
             assert np.array_equal(a, b)
         statuses.add(int(status))

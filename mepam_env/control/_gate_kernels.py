@@ -108,3 +108,13 @@ def push(times, verts, n, t, vertices):
     times[n] = t
     verts[n, :, :] = vertices
     return n + 1
+
+
+@njit(cache=True)
+def innovation_push(times, verts, n, t, vertices, noise_m, max_speed, max_accel, history, w_buf, pred_buf):
+    """:func:`innovation`, then :func:`push` when the estimate is accepted (innovation <= bound; never
+    for NaN): ``(innovation, bound, n)`` with the track's new length (the gate's one call per frame)."""
+    innov, bound = innovation(times, verts, n, t, vertices, noise_m, max_speed, max_accel, history, w_buf, pred_buf)
+    if innov <= bound:
+        n = push(times, verts, n, t, vertices)
+    return innov, bound, n

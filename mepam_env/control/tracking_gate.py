@@ -182,6 +182,9 @@ class TrackingGate:
     def _accept(self, t_s: float, vertices: np.ndarray) -> None:
         self._n = GK.push(self._times, self._verts, self._n, float(t_s),
                           np.asarray(vertices, dtype=np.float64).reshape(3, 3))  # copied: callers reuse buffers
+        self._forget_rejections()
+
+    def _forget_rejections(self) -> None:
         if self._rej_t:
             self._rej_t.clear()
             self._rej_x.clear()
@@ -215,17 +218,19 @@ class TrackingGate:
             self.reason = "encoders"
             self.n_rejected += 1
             return False
-        v = np.asarray(vertices, dtype=np.float64).reshape(3, 3)
-        innov, bound = GK.innovation(self._times, self._verts, self._n, float(t_s), v, p.noise_m, p.max_speed_m_s,
-                                     p.max_accel_m_s2, p.history, self._w, self._pred)
+        v = vertices if (type(vertices) is np.ndarray and vertices.dtype == np.float64 and vertices.shape == (3, 3)) \
+            else np.asarray(vertices, dtype=np.float64).reshape(3, 3)
+        innov, bound, n = GK.innovation_push(self._times, self._verts, self._n, float(t_s), v, p.noise_m,
+                                             p.max_speed_m_s, p.max_accel_m_s2, p.history, self._w, self._pred)
         self.innovation_m, self.bound_m = float(innov), float(bound)
         if innov != innov:  # a non-finite estimate: never accepted, never a re-acquisition candidate
             self.reason = "jump"
             self.n_rejected += 1
             return False
-        if self.innovation_m <= self.bound_m:
+        if self.innovation_m <= self.bound_m:  # accepted: the kernel added it to the track (= _accept)
             self.reason = "ok"
-            self._accept(t_s, v)
+            self._n = n
+            self._forget_rejections()
             return True
         self._rej_t.append(t_s)
         self._rej_x.append(v.copy())

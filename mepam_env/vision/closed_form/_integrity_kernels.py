@@ -117,20 +117,24 @@ def line_residuals(lines, b, rot, a_pts, g, kmat, rot_cw, t_cw, width, height, r
 def estimate_checked(lines, kmat, rot_cw, t_cw, g, near_b, use_near, b_out, rot_out, a_out, pl_out, check, width,
                      height, r_out):
     """``_kernels.estimate`` and the compiled part of its integrity test in one call (the in-loop
-    camera sources estimate at every frame): ``(status, n_modes, n_residuals)``.
+    camera sources estimate at every frame): ``(status, n_modes, n_residuals, sum_sq_px2)``.
 
     status: the estimate's, else WRONG_MODE when its mode has ``k`` down (:func:`mode_kz`), else
     (with ``check``) UNVERIFIABLE when fewer than 7 residuals could be formed, else OK.
     ``n_residuals`` > 0 only when the residuals ``r_out`` (:func:`line_residuals`) are ready for the
-    chi-square test, which the caller completes (``LineEstimator``)."""
+    chi-square test, which the caller completes (``LineEstimator``) from ``sum_sq_px2``, the sum of
+    the 12 entries of ``r_out`` squared (px^2; 0 otherwise)."""
     status, n = CFK.estimate(lines, kmat, rot_cw, t_cw, g, near_b, use_near, b_out, rot_out, a_out, pl_out)
     if status != CFK.OK:
-        return status, n, 0
+        return status, n, 0, 0.0
     if not mode_kz(b_out) > 0.0:
-        return WRONG_MODE, n, 0
+        return WRONG_MODE, n, 0, 0.0
     if not check:
-        return status, n, 0
+        return status, n, 0, 0.0
     nr = line_residuals(lines, b_out, rot_out, a_out, g, kmat, rot_cw, t_cw, width, height, r_out)
     if nr <= 6:
-        return UNVERIFIABLE, n, 0
-    return status, n, nr
+        return UNVERIFIABLE, n, 0, 0.0
+    ss = 0.0
+    for k in range(r_out.shape[0]):
+        ss += r_out[k] * r_out[k]
+    return status, n, nr, ss

@@ -186,24 +186,28 @@ class LineEstimator:
                 self._home = home_vertices(self.params)
             near_b = self._home
         # the estimate, its mode test and its residuals in one compiled call; the chi-square test here
-        status, n, nr = IK.estimate_checked(as_lines(lines), cam.K, cam.camera_to_f0, cam.position_m, self._g, near_b,
-                                            use_near, self.vertices, self.rotation, self.points, self.plucker,
-                                            self.line_sigma_px is not None, float(cam.width_px),
-                                            float(cam.height_px), self._r)
+        if not (type(lines) is np.ndarray and lines.dtype == np.float64 and lines.shape == (3, 2, 3)
+                and lines.flags.c_contiguous):  # the camera sources' own buffers skip the conversion
+            lines = as_lines(lines)
+        status, n, nr, ss = IK.estimate_checked(lines, cam.K, cam.camera_to_f0, cam.position_m, self._g, near_b,
+                                                use_near, self.vertices, self.rotation, self.points, self.plucker,
+                                                self.line_sigma_px is not None, float(cam.width_px),
+                                                float(cam.height_px), self._r)
         self.status, self.n_modes = int(status), int(n)
         self.chi2, self.chi2_threshold, self.n_residuals = math.nan, math.nan, 0
         if self.status == CFK.OK and nr > 0:
-            self.status = self._chi2_test(int(nr))
+            self.status = self._chi2_test(int(nr), ss)
         return self.status
 
-    def _chi2_test(self, n: int) -> int:
-        """The chi-square gate over the ``n`` residuals just formed (see the class docstring)."""
+    def _chi2_test(self, n: int, sum_sq_px2: float) -> int:
+        """The chi-square gate over the ``n`` residuals just formed, whose squares sum to ``sum_sq_px2``
+        (see the class docstring)."""
         self.n_residuals = n
         var = self.line_sigma_px * self.line_sigma_px
         if self.model_sigma_px:  # 0 (the nominal device): the variance and chi2 are bit-for-bit those of before
             var += self.model_sigma_px * self.model_sigma_px
-        self.chi2 = float(self._r @ self._r) / var
-        self.chi2_threshold = chi2_threshold(int(n))
+        self.chi2 = sum_sq_px2 / var
+        self.chi2_threshold = _chi2_threshold(n, GATE_ALPHA)  # n even and > 6 (line_residuals)
         return CFK.OK if self.chi2 <= self.chi2_threshold else INCONSISTENT
 
     def result(self, mode: str) -> PoseEstimate:
