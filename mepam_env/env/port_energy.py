@@ -29,32 +29,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-ENERGY, MIN, GAP, SAMPLES, HAVE_LAST = range(5)
+from ..sim._kernels import PORT_ENERGY, PORT_GAP, PORT_HAVE_LAST, PORT_MIN, PORT_SAMPLES
+from ..sim._kernels import port_accumulate as accumulate
+
+ENERGY, MIN, GAP, SAMPLES, HAVE_LAST = PORT_ENERGY, PORT_MIN, PORT_GAP, PORT_SAMPLES, PORT_HAVE_LAST
 """Entries of :attr:`UserPortEnergy.totals`."""
-
-
-@njit(cache=True)
-def accumulate(s, last, totals, dt):
-    """:meth:`UserPortEnergy.sample` compiled: ``totals`` (5,) = (E, min E, rule gap, samples, have
-    last) updated with the sample ``s`` (12,) and the previous one ``last`` (12,; overwritten).
-    The products go to BLAS (``np.dot``), as numpy's ``@`` of the Python path."""
-    for k in range(12):
-        if not math.isfinite(s[k]):
-            totals[HAVE_LAST] = 0.0
-            return
-    if totals[HAVE_LAST] != 0.0:
-        w_now = np.dot(last[:6], s[6:])
-        w_left = np.dot(last[:6], last[6:])
-        totals[ENERGY] += dt * w_now
-        totals[GAP] += dt * abs(w_now - w_left)
-        totals[SAMPLES] += 1.0
-        if totals[ENERGY] < totals[MIN]:
-            totals[MIN] = totals[ENERGY]
-    for k in range(12):
-        last[k] = s[k]
-    totals[HAVE_LAST] = 1.0
 
 
 class UserPortEnergy:
@@ -108,8 +88,9 @@ class UserPortEnergy:
 
     def sample_physics(self, physics) -> None:
         """:meth:`sample` of :meth:`~mepam_env.sim.physics.Physics.user_port_sample` read into
-        :attr:`sample_buffer` (one call of the control loop per physics step)."""
-        accumulate(physics.user_port_sample(self.sample_buffer), self._last, self.totals, self.dt_s)
+        :attr:`sample_buffer`, in one compiled call (:meth:`~mepam_env.sim.physics.Physics.user_port_accumulate`;
+        the control loop's per-physics-step call)."""
+        physics.user_port_accumulate(self.sample_buffer, self._last, self.totals, self.dt_s)
 
     def energies_j(self) -> tuple[float, float]:
         """``(energy_j, created_j)`` in one call (J; the info dict's two entries)."""

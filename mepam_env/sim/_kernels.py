@@ -1,5 +1,6 @@
 """Compiled per-step kernels of the simulation: the user's arm on the hand, and the named
-state queries of :class:`~mepam_env.sim.physics.Physics` (centroid twist, felt wrench).
+state queries of :class:`~mepam_env.sim.physics.Physics` (centroid twist, felt wrench, the user-port sample
+and its work rule, :func:`port_accumulate`, whose Python side is :mod:`mepam_env.env.port_energy`).
 
 Velocities come from ``MjData.cvel`` through :func:`object_velocity`, MuJoCo's own
 ``mj_objectVelocity`` (``flg_local=0``) repeated operation by operation, so no per-step call
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .._rotation import rotation_angle
@@ -204,3 +206,36 @@ def site_port_sample(cvel, subtree_com, site_xpos, ids, site_mat, f_site, t_site
     s, b = ids[0], ids[1]
     object_velocity(cvel, subtree_com, site_xpos[s], b, ids[2], site_vel6)
     port_sample(site_mat, f_site, t_site, site_vel6, out)
+
+
+PORT_ENERGY, PORT_MIN, PORT_GAP, PORT_SAMPLES, PORT_HAVE_LAST = range(5)
+"""Entries of the user-port totals (:attr:`mepam_env.env.port_energy.UserPortEnergy.totals`)."""
+
+
+@njit(cache=True)
+def port_accumulate(s, last, totals, dt):
+    """:meth:`mepam_env.env.port_energy.UserPortEnergy.sample` compiled (the work rule of that module): ``totals`` (5,) = (E, min E, rule gap, samples, have
+    last) updated with the sample ``s`` (12,) and the previous one ``last`` (12,; overwritten).
+    The products go to BLAS (``np.dot``), as numpy's ``@`` of the Python path."""
+    for k in range(12):
+        if not math.isfinite(s[k]):
+            totals[PORT_HAVE_LAST] = 0.0
+            return
+    if totals[PORT_HAVE_LAST] != 0.0:
+        w_now = np.dot(last[:6], s[6:])
+        w_left = np.dot(last[:6], last[6:])
+        totals[PORT_ENERGY] += dt * w_now
+        totals[PORT_GAP] += dt * abs(w_now - w_left)
+        totals[PORT_SAMPLES] += 1.0
+        if totals[PORT_ENERGY] < totals[PORT_MIN]:
+            totals[PORT_MIN] = totals[PORT_ENERGY]
+    for k in range(12):
+        last[k] = s[k]
+    totals[PORT_HAVE_LAST] = 1.0
+
+
+@njit(cache=True)
+def site_port_accumulate(cvel, subtree_com, site_xpos, ids, site_mat, f_site, t_site, site_vel6, out, last, totals, dt):
+    """:func:`site_port_sample` into ``out``, then :func:`port_accumulate` of it: one call per physics step."""
+    site_port_sample(cvel, subtree_com, site_xpos, ids, site_mat, f_site, t_site, site_vel6, out)
+    port_accumulate(out, last, totals, dt)

@@ -124,6 +124,12 @@ class Physics:
                             self._t, self._site_vel, out)
         return out
 
+    def user_port_accumulate(self, out: np.ndarray, last: np.ndarray, totals: np.ndarray, dt_s: float) -> None:
+        """:meth:`user_port_sample` into ``out``, then the user-port work rule on it (``last`` (12,) the
+        previous sample, ``totals`` (5,), :class:`~mepam_env.env.port_energy.UserPortEnergy`), in one call."""
+        _k.site_port_accumulate(self._cvel, self._subtree_com, self.data.site_xpos, self._site_ids, self._site_mat,
+                                self._f, self._t, self._site_vel, out, last, totals, dt_s)
+
     def step_state(self, b_hat: np.ndarray, rot_hat: np.ndarray, home_centroid: np.ndarray, radius_m: float,
                    cos_tilt: float, twist_out: np.ndarray, felt_out: np.ndarray, centroid_out: np.ndarray):
         """The control step's compiled read: true centroid twist, felt wrench and centroid (into
