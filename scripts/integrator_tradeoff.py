@@ -1,7 +1,8 @@
-"""The integrator choice (``SimOptions.integrator``): its cost in the env step against what it does to
-the energy figures the passivity work rests on (issue #15 asks for speed, issue #10 for <= 0.5 mJ).
+"""The integration choice (``SimOptions.integrator`` and ``passive_damping_nms``): its cost in the env step
+against what it does to the energy figures the passivity work rests on (issue #15 asks for speed, issue #10
+for <= 0.5 mJ). v1 integrated with ``implicit`` and 1e-5 N m s/rad, v2 with ``implicitfast`` and 1e-4.
 
-For each MuJoCo integrator the env accepts:
+For each integrator and passive damping (``CONFIGS``):
 
 * ``mj_step`` of the model alone (thread CPU us, the env's model, best of 5 blocks);
 * the default env's steps per CPU second against Reacher-v5, interleaved
@@ -29,7 +30,10 @@ from mepam_env.sim import MEPaMSim, SimOptions
 
 steps = int(sys.argv[1]) if len(sys.argv) > 1 else 2000
 repeats = int(sys.argv[2]) if len(sys.argv) > 2 else 4
-INTEGRATORS = ("implicit", "implicitfast", "Euler")
+CONFIGS = (("implicit, 1e-5 (v1)", "implicit", 1e-5), ("implicitfast, 1e-5", "implicitfast", 1e-5),
+           ("Euler, 1e-5", "Euler", 1e-5), ("implicitfast, 1e-4 (v2 default)", "implicitfast", 1e-4),
+           ("implicit, 1e-4", "implicit", 1e-4), ("Euler, 1e-4", "Euler", 1e-4))
+"""(label, integrator, passive_damping_nms): v1's integration, v2's, and the neighbours of each."""
 
 
 def mj_step_us(opts: SimOptions) -> float:
@@ -70,15 +74,15 @@ def port_created_mj(opts: SimOptions) -> float:
 
 
 rows = []
-for name in INTEGRATORS:
-    opts = SimOptions(integrator=name)
+for name, integrator, damping in CONFIGS:
+    opts = SimOptions(integrator=integrator, passive_damping_nms=damping)
     speed = measure_speed([dict(label=name, id=mepam_env.ENV_ID, kwargs={"sim_options": opts}, steps=steps,
                                 repeats=repeats)])[0]
     rows.append((name, mj_step_us(opts), speed["steps_per_s"], speed["ratio"], speed["ratio_min"],
                  speed["ratio_max"], fall_rise_mj(opts), port_created_mj(opts)))
 
 print(f"`python scripts/integrator_tradeoff.py {steps} {repeats}`\n")
-print("| integrator | mj_step alone (us) | env steps/CPU-s | ratio to Reacher-v5 (median, min-max) | "
+print("| integrator, passive damping (N m s/rad) | mj_step alone (us) | env steps/CPU-s | ratio to Reacher-v5 (median, min-max) | "
       "largest energy rise per step, zero-torque fall (mJ) | energy created at the user port, oracle ramp (mJ) |")
 print("|---|---:|---:|---:|---:|---:|")
 for name, us, sps, r, lo, hi, rise, port in rows:
