@@ -12,9 +12,9 @@ part replaced on the unwrapped env; a measurement only, the results are no longe
 * ``info dict``: ``env._info`` returns an empty dict;
 * ``user-port energy``: ``user_port.sample_physics`` does nothing;
 * ``user profile``: ``scenario.apply`` does nothing (the hand's wrench stays as it was);
-* ``implicitfast``: ``SimOptions(integrator="implicitfast")`` instead of ``implicit`` (the cheaper
-  integrator that creates energy, ``scripts/integrator_tradeoff.py``); and both of the two largest
-  (``implicitfast, without camera frames``).
+* ``v1's integration``: ``v1_sim_options()`` (MuJoCo's ``implicit`` integrator, 1e-5 N m s/rad passive
+  damping) instead of v2's ``implicitfast`` and 1e-4 (``scripts/integrator_tradeoff.py``), alone and
+  without the camera frames.
 
 Every env (full, each variant, Reacher-v5) runs the same actions, alternating in blocks of ``block``
 steps (the ``env`` benchmark's protocol); per repeat, a variant's saving is ``full - variant`` in CPU
@@ -33,7 +33,7 @@ import gymnasium as gym
 import numpy as np
 
 import mepam_env
-from mepam_env.sim import SimOptions
+from mepam_env.env import v1_sim_options
 
 repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 8
 steps = int(sys.argv[2]) if len(sys.argv) > 2 else 1000
@@ -58,9 +58,8 @@ def no_profile(u):
 
 VARIANTS = (("full step", {}, None), ("without camera frames", {}, keep_estimate), ("without info dict", {}, no_info),
             ("without user-port energy", {}, no_port), ("without user profile", {}, no_profile),
-            ("implicitfast integrator", {"sim_options": SimOptions(integrator="implicitfast")}, None),
-            ("implicitfast, without camera frames", {"sim_options": SimOptions(integrator="implicitfast")},
-             keep_estimate))
+            ("v1's integration (implicit, 1e-5 passive damping)", {"sim_options": v1_sim_options()}, None),
+            ("without camera frames, v1's integration", {"sim_options": v1_sim_options()}, keep_estimate))
 
 
 def make(env_id, kwargs, patch):

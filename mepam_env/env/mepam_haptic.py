@@ -29,7 +29,7 @@ from ._kernels import (RESIDUAL, TORQUE, WRENCH, as_action_array, clip_action, c
                        fill_state_obs, post_step)
 from .arguments import ACTION_MODES, check_arguments
 from .device_hook import DeviceModel
-from .info import PROFILE_CODES, TASK_CODES, ZERO_TERMS, build_info, name_code, termination_code
+from .info import PROFILE_CODES, TASK_CODES, name_code, termination_code
 from .port_energy import UserPortEnergy
 from .rendering import AVAILABLE_RENDER_MODES, Renderer
 from .rewards import RewardConfig
@@ -606,7 +606,12 @@ class MEPaMHapticEnv(gym.Env):
             info["task"], info["profile"] = self._names
             info["termination"] = ",".join(reasons) if reasons else ""
             return info
-        return build_info(self.info_mode, truth, est, info, {k: info[k] for k in ZERO_TERMS}, "", "", reasons)
+        # scalars (info.build_info is the reference): truth's arrays are this step's own copies
+        # (Physics.platform_pose), the estimate's are copied (a source's pose() may share them)
+        info["position_true_m"], info["rotation_true"] = truth.position, truth.rotation.reshape(9)
+        info["position_estimate_m"] = est.position.copy()
+        info["rotation_estimate"] = est.rotation.reshape(9).copy()
+        return info
 
     # ------------------------------------------------------------------ render / close
     def render(self, camera: str | None = None):
