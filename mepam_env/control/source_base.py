@@ -61,7 +61,7 @@ class PoseSource:
             self.failing_s = t_s - self._fail_since
 
     def pose(self) -> Pose:
-        """The held estimate as a Pose (a copy)."""
+        """The held estimate as a Pose of fresh arrays (a copy; the env hands them out in ``info``)."""
         return Pose.unchecked(self.vertices[0].copy(), self.rotation.copy())
 
     # -- interface ---------------------------------------------------------------

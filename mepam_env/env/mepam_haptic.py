@@ -606,11 +606,10 @@ class MEPaMHapticEnv(gym.Env):
             info["task"], info["profile"] = self._names
             info["termination"] = ",".join(reasons) if reasons else ""
             return info
-        # scalars (info.build_info is the reference): truth's arrays are this step's own copies
-        # (Physics.platform_pose), the estimate's are copied (a source's pose() may share them)
+        # scalars (info.build_info is the reference): both poses' arrays are this step's own copies
+        # (Physics.platform_pose, PoseSource.pose), as the full mode's Pose objects are
         info["position_true_m"], info["rotation_true"] = truth.position, truth.rotation.reshape(9)
-        info["position_estimate_m"] = est.position.copy()
-        info["rotation_estimate"] = est.rotation.reshape(9).copy()
+        info["position_estimate_m"], info["rotation_estimate"] = est.position, est.rotation.reshape(9)
         return info
 
     # ------------------------------------------------------------------ render / close
