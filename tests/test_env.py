@@ -60,6 +60,23 @@ def rollout(env, seed, n):
     return out
 
 
+def test_each_registered_version_runs_its_own_integration():
+    """``MEPaM-Haptic-v2`` is the class's defaults; v1 is them with ``v1_sim_options()`` (MuJoCo's
+    ``implicit`` integrator, 1e-5 passive damping), bit for bit over a random-action roll-out; and the
+    two integrations do differ on the same roll-out (oracle source: only the physics can differ)."""
+    from mepam_env.env import v1_sim_options
+
+    def run(env):
+        return rollout(env.unwrapped, 2, 200)
+
+    kw = dict(pose_source="oracle")
+    v2, v1 = run(gym.make("MEPaM-Haptic-v2", **kw)), run(gym.make("MEPaM-Haptic-v1", **kw))
+    for got, ref in ((v2, run(MEPaMHapticEnv(**kw))), (v1, run(MEPaMHapticEnv(sim_options=v1_sim_options(), **kw)))):
+        for x, y in zip(got, ref):
+            np.testing.assert_array_equal(x, y)
+    assert any(not np.array_equal(x, y) for x, y in zip(v1, v2))
+
+
 def test_seeded_rollouts_are_identical_and_seeds_differ():
     kw = dict(pose_source="vision", noise=("gaussian", 0.5))
     a = rollout(MEPaMHapticEnv(**kw), 3, 300)
