@@ -39,7 +39,7 @@ from .paths import resolve_config
 # policy and noise names, and mepam_env.env (~3 s: MuJoCo, which reads MUJOCO_GL once, when first imported)
 # in validate_env_kwargs, so that importing this module stays cheap (~0.3 s) and sets nothing up.
 
-ENV_ID = mepam_env.ENV_ID  # the newest version; the shipped configs pin it (their comments say where their figures were measured)
+ENV_ID = mepam_env.ENV_ID  # the newest version; the shipped configs pin it (their comments: where figures came from)
 VEC_ENVS = ("subproc", "dummy")
 START_METHODS = ("forkserver", "spawn", "fork")
 

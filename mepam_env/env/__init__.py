@@ -46,7 +46,8 @@ def make_env_v0(**kwargs) -> MEPaMHapticEnv:
     return MEPaMHapticEnv(**kwargs)
 
 
-make_env.metadata = make_env_v1.metadata = make_env_v0.metadata = {**MEPaMHapticEnv.metadata, "render_modes": list(RENDER_MODES)}
+make_env.metadata = make_env_v1.metadata = make_env_v0.metadata = {**MEPaMHapticEnv.metadata,
+                                                                   "render_modes": list(RENDER_MODES)}
 
 __all__ = ["ACTION_MODES", "HELD_OUT_PROFILES", "MEPaMHapticEnv", "OBS_MODES", "PLUCKER_FIELDS", "RewardConfig",
            "STATE_FIELDS", "TRAIN_PROFILES", "USER_ARM", "make_env", "make_env_v0",

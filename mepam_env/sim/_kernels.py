@@ -214,8 +214,9 @@ PORT_ENERGY, PORT_MIN, PORT_GAP, PORT_SAMPLES, PORT_HAVE_LAST = range(5)
 
 @njit(cache=True)
 def port_accumulate(s, last, totals, dt):
-    """:meth:`mepam_env.env.port_energy.UserPortEnergy.sample` compiled (the work rule of that module): ``totals`` (5,) = (E, min E, rule gap, samples, have
-    last) updated with the sample ``s`` (12,) and the previous one ``last`` (12,; overwritten).
+    """:meth:`mepam_env.env.port_energy.UserPortEnergy.sample` compiled (that module's work rule):
+    ``totals`` (5,) = (E, min E, rule gap, samples, have last) updated with the sample ``s`` (12,) and
+    the previous one ``last`` (12,; overwritten).
     The products go to BLAS (``np.dot``), as numpy's ``@`` of the Python path."""
     for k in range(12):
         if not math.isfinite(s[k]):

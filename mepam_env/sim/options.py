@@ -48,10 +48,10 @@ class SimOptions:
     Attributes:
         timestep_s: physics time step (s).
         integrator: MuJoCo integrator name (``"implicitfast"``, ``"Euler"``, ``"implicit"``, ``"RK4"``).
-            ``implicitfast`` (default since v1.1) is implicit in damping and actuator velocity
+            ``implicitfast`` (the default since MEPaM-Haptic-v2) is implicit in damping and actuator velocity
             terms but not in the Coriolis forces, which ``implicit`` also differentiates: in the
             env that derivative is ~40 % of ``mj_step`` (``scripts/integrator_tradeoff.py``). With
-            v1.0's 1e-5 passive damping ``implicitfast`` let a zero-torque fall gain up to 1.2 mJ in
+            v1's 1e-5 passive damping ``implicitfast`` let a zero-torque fall gain up to 1.2 mJ in
             one step (the unloaded arm and sleeve of leg 1 whipping round at 40-50 rad/s);
             ``passive_damping_nms = 1e-4`` removes that (the fall never gains energy, tested).
         iterations, ls_iterations: Newton solver and line-search iteration caps.
@@ -61,7 +61,7 @@ class SimOptions:
         limit_solref: softness of joint limits (universal joints, sleeves).
         passive_damping_nms: viscous damping on every passive hinge (N m s/rad)
             and slide (N s/m) of the legs: bearing drag, a tenth of the actuated joints'
-            ``joint_damping_nms`` (1e-4; v1.0 had 1e-5 with the ``implicit`` integrator).
+            ``joint_damping_nms`` (1e-4; v1 had 1e-5 with the ``implicit`` integrator).
         pulley_mass_kg, pulley_radius_m: sun pulley (disc) inertia.
         ujoint_mass_kg, ujoint_radius_m: each universal-joint piece (cross, end), as a sphere.
         leg_facets: facets of the cylindrical links, drawn as an N-gon prism mesh
