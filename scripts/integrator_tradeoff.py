@@ -50,6 +50,25 @@ def mj_step_us(opts: SimOptions) -> float:
     return best
 
 
+def fall_rise_where(opts: SimOptions) -> str:
+    """Where the zero-torque fall's largest one-step rise happens: the step, the three fastest joints and
+    the joints at a limit then."""
+    sim = MEPaMSim(options=opts)
+    m, d = sim.model, sim.data
+    name = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, int(m.dof_jntid[i])) for i in range(m.nv)]
+    e0, best = sim.energy(), (-float("inf"), 0, "", "")
+    for k in range(2000):
+        sim.step(np.zeros(6))
+        e1 = sim.energy()
+        if e1 - e0 > best[0]:
+            fast = ", ".join(f"{name[i]} {d.qvel[i]:+.1f} rad/s" for i in np.argsort(-np.abs(d.qvel))[:3])
+            lim = ", ".join(name[int(m.jnt_dofadr[d.efc_id[r]])] for r in range(d.nefc)
+                            if d.efc_type[r] == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT)
+            best = (e1 - e0, k, fast, lim)
+        e0 = e1
+    return f"{best[0] * 1e3:.3f} mJ at step {best[1]}; fastest: {best[2]}; at a limit: {best[3] or 'none'}"
+
+
 def fall_rise_mj(opts: SimOptions) -> float:
     sim = MEPaMSim(options=opts)
     e = [sim.energy()]
@@ -87,3 +106,5 @@ print("| integrator, passive damping (N m s/rad) | mj_step alone (us) | env step
 print("|---|---:|---:|---:|---:|---:|")
 for name, us, sps, r, lo, hi, rise, port in rows:
     print(f"| {name} | {us:.1f} | {sps:,.0f} | {r:.3f} ({lo:.3f}-{hi:.3f}) | {rise:.4f} | {port:.4f} |")
+for name, integrator, damping in CONFIGS[:2]:
+    print(f"\n{name}: the fall's largest rise {fall_rise_where(SimOptions(integrator=integrator, passive_damping_nms=damping))}")

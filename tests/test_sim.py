@@ -172,8 +172,8 @@ def test_zero_torque_fall_dissipates_energy(options):
 
 def test_implicitfast_needs_the_bearing_drag():
     """Why v2's passive damping is 1e-4: with v1's 1e-5, ``implicitfast`` (no Coriolis derivative)
-    lets the same fall gain energy in single steps (1.2 mJ at most, leg 1's arm and sleeve whipping
-    round at 40-50 rad/s), far above any rounding (the default fall's steps never rise above 1e-9 J)."""
+    lets the same fall gain energy in single steps (1.2 mJ at most, leg 1's arm B and sleeve spinning
+    at ~45 rad/s), far above any rounding (the default fall's steps never rise above 1e-9 J)."""
     sim = MEPaMSim(options=SimOptions(passive_damping_nms=1e-5))
     e = [sim.energy()]
     for _ in range(2000):

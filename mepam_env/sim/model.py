@@ -57,8 +57,8 @@ Solver settings (:class:`SimOptions`, defaults): 1 ms time step,
 ``implicitfast`` integrator (implicit in the damping and actuator velocity terms, not
 in the Coriolis forces, whose derivative made ``implicit`` ~1.7x the cost of ``mj_step``
 in the env) with 1e-4 N m s/rad of bearing drag on the passive joints (with v1's 1e-5
-a zero-torque fall gained up to 1.2 mJ in a step when leg 1's arm and sleeve whip
-round at 40-50 rad/s; with 1e-4 it never gains energy, as with ``implicit``), island
+a zero-torque fall gained up to 1.2 mJ in a step, leg 1's arm B and sleeve spinning at
+~45 rad/s; with 1e-4 it never gains energy, as with ``implicit``), island
 discovery off (one mechanism: one island, the same bits), dense Jacobians, Newton solver with
 tolerance 1e-10, 100 iterations and 50 line-search iterations; equality
 constraints (loops and belts) with ``solref = (2 dt, 0.5) = (0.002, 0.5)`` (time

@@ -52,7 +52,7 @@ class SimOptions:
             terms but not in the Coriolis forces, which ``implicit`` also differentiates: in the
             env that derivative is ~40 % of ``mj_step`` (``scripts/integrator_tradeoff.py``). With
             v1's 1e-5 passive damping ``implicitfast`` let a zero-torque fall gain up to 1.2 mJ in
-            one step (the unloaded arm and sleeve of leg 1 whipping round at 40-50 rad/s);
+            one step (leg 1's arm B and sleeve spinning at ~45 rad/s);
             ``passive_damping_nms = 1e-4`` removes that (the fall never gains energy, tested).
         iterations, ls_iterations: Newton solver and line-search iteration caps.
         tolerance: solver tolerance (relative cost improvement).
