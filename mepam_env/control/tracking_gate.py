@@ -218,8 +218,7 @@ class TrackingGate:
             self.reason = "encoders"
             self.n_rejected += 1
             return False
-        v = vertices if (type(vertices) is np.ndarray and vertices.dtype == np.float64 and vertices.shape == (3, 3)) \
-            else np.asarray(vertices, dtype=np.float64).reshape(3, 3)
+        v = np.asarray(vertices, dtype=np.float64).reshape(3, 3)
         innov, bound, n = GK.innovation_push(self._times, self._verts, self._n, float(t_s), v, p.noise_m,
                                              p.max_speed_m_s, p.max_accel_m_s2, p.history, self._w, self._pred)
         self.innovation_m, self.bound_m = float(innov), float(bound)

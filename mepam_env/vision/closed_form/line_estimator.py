@@ -97,6 +97,9 @@ def check_model_sigma(model_sigma_px) -> float:
 
 def as_lines(lines) -> np.ndarray:
     """Lines as a C-contiguous float64 (3, 2, 3) array (leg, edge, (a, b, c)); ValueError otherwise."""
+    if (type(lines) is np.ndarray and lines.dtype == np.float64 and lines.shape == (3, 2, 3)
+            and lines.flags.c_contiguous):  # already one (the camera sources' own buffers): as it is
+        return lines
     try:
         raw = np.asarray(lines)
         if raw.dtype.kind not in "biuf":
@@ -186,10 +189,7 @@ class LineEstimator:
                 self._home = home_vertices(self.params)
             near_b = self._home
         # the estimate, its mode test and its residuals in one compiled call; the chi-square test here
-        if not (type(lines) is np.ndarray and lines.dtype == np.float64 and lines.shape == (3, 2, 3)
-                and lines.flags.c_contiguous):  # the camera sources' own buffers skip the conversion
-            lines = as_lines(lines)
-        status, n, nr, ss = IK.estimate_checked(lines, cam.K, cam.camera_to_f0, cam.position_m, self._g, near_b,
+        status, n, nr, ss = IK.estimate_checked(as_lines(lines), cam.K, cam.camera_to_f0, cam.position_m, self._g, near_b,
                                                 use_near, self.vertices, self.rotation, self.points, self.plucker,
                                                 self.line_sigma_px is not None, float(cam.width_px),
                                                 float(cam.height_px), self._r)
